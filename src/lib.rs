@@ -1,0 +1,14 @@
+//! polywall: SPH fluid simulation with reconstructed polygon walls (see SPEC.md).
+//!
+//! Where things are: `kernels` (Müller 2003 kernels), `grid` (neighbour search), `solver`
+//! (WCSPH step and no-penetration guard), `wall` (meshes, topology, voxelizer, plane
+//! reconstruction, wall weights, query), `scene` (scene files), `setup` (scene -> solver),
+//! `run` (time loop, frames, summary), `io` (PLY frames).
+pub mod grid;
+pub mod io;
+pub mod kernels;
+pub mod run;
+pub mod scene;
+pub mod setup;
+pub mod solver;
+pub mod wall;

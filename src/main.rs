@@ -1,0 +1,115 @@
+//! The `polywall` command line.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+
+use polywall::run::{run, RunOptions};
+use polywall::scene::Scene;
+use polywall::setup::Simulation;
+
+#[derive(Parser)]
+#[command(
+    name = "polywall",
+    version,
+    about = "SPH fluids with reconstructed polygon walls"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate a scene: writes DIR/frames/frame_NNNNN.ply and DIR/summary.json.
+    Run {
+        /// Scene file (.toml, or .json with the same structure).
+        scene: PathBuf,
+        /// Output directory (default: the scene's [output] dir, relative to the scene file).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Simulated seconds (overrides [simulation] duration).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Worker threads, 0 = all cores (overrides [simulation] threads).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress display.
+        #[arg(long)]
+        quiet: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    match real_main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            // One line: the chain of causes, outermost first.
+            let msg: Vec<String> = e.chain().map(|c| c.to_string()).collect();
+            eprintln!("error: {}", msg.join(": "));
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn real_main() -> Result<()> {
+    match Cli::parse().command {
+        Command::Run {
+            scene,
+            out,
+            duration,
+            threads,
+            quiet,
+        } => {
+            let scene = Scene::load(&scene)?;
+            if let Some(d) = duration {
+                anyhow::ensure!(
+                    d.is_finite() && d >= 0.0,
+                    "--duration must be a number >= 0, got {d}"
+                );
+            }
+            init_threads(threads.unwrap_or(scene.simulation.threads))?;
+            let out_dir = out.unwrap_or_else(|| scene.resolve(&scene.output.dir));
+            let mut sim = Simulation::from_scene(&scene)?;
+            let opts = RunOptions {
+                out_dir: out_dir.clone(),
+                duration: duration.unwrap_or(scene.simulation.duration),
+                frame_rate: scene.simulation.frame_rate,
+                progress: !quiet,
+            };
+            if !quiet {
+                eprintln!(
+                    "{} particles ({} dropped inside or against walls), h = {} m, c = {:.1} m/s, {} wall(s), {} thread(s)",
+                    sim.solver.particles.len(),
+                    sim.dropped_at_start,
+                    sim.solver.params.h,
+                    sim.solver.params.sound_speed,
+                    sim.walls.len(),
+                    rayon::current_num_threads()
+                );
+            }
+            let summary = run(&mut sim, &opts)?;
+            println!(
+                "{} steps, {:.3} s simulated in {:.1} s ({:.3e} particle-steps/s); max density error {:.2} %, mean {:.3} %; {} particles inside walls; output in {}",
+                summary.steps,
+                summary.simulated_time,
+                summary.wall_seconds,
+                summary.particle_steps_per_second,
+                100.0 * summary.max_density_error,
+                100.0 * summary.mean_density_error,
+                summary.particles_inside_walls,
+                out_dir.display()
+            );
+            Ok(())
+        }
+    }
+}
+
+fn init_threads(threads: usize) -> Result<()> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build_global()
+        .context("cannot start the thread pool")
+}

@@ -1,0 +1,445 @@
+//! Scene files (SPEC sec. 11): TOML (or JSON with the same structure), SI units, paths relative to
+//! the scene file. Every key is documented in `docs/scene.md`; unknown keys are errors.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use serde::de::{self, Deserializer, Visitor};
+use serde::Deserialize;
+
+/// A number, or the string "auto" (the default) meaning "derive it from the scene".
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum Auto {
+    #[default]
+    Auto,
+    Value(f64),
+}
+
+impl<'de> Deserialize<'de> for Auto {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = Auto;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("\"auto\" or a number")
+            }
+            fn visit_str<E: de::Error>(self, s: &str) -> Result<Auto, E> {
+                if s == "auto" {
+                    Ok(Auto::Auto)
+                } else {
+                    Err(E::invalid_value(de::Unexpected::Str(s), &self))
+                }
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Auto, E> {
+                Ok(Auto::Value(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Auto, E> {
+                Ok(Auto::Value(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Auto, E> {
+                Ok(Auto::Value(v as f64))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Simulation {
+    pub particle_radius: f64,
+    pub duration: f64,
+    pub frame_rate: f64,
+    pub gravity: [f64; 3],
+    pub time_step: Auto,
+    pub cfl: f64,
+    pub threads: usize,
+    /// Distance to a wall plane below which the guard pushes a particle back; auto = r / 2.
+    pub wall_gap: Auto,
+    /// Particles leaving this box are removed; auto = everything in the scene, grown by half
+    /// its size on every side.
+    pub domain: Option<BoxSpec>,
+}
+
+impl Default for Simulation {
+    fn default() -> Self {
+        Self {
+            particle_radius: 0.0025,
+            duration: 1.0,
+            frame_rate: 60.0,
+            gravity: [0.0, 0.0, -9.81],
+            time_step: Auto::Auto,
+            cfl: 0.4,
+            threads: 0,
+            wall_gap: Auto::Auto,
+            domain: None,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Fluid {
+    pub density: f64,
+    pub viscosity: f64,
+    pub speed_of_sound: Auto,
+}
+
+impl Default for Fluid {
+    fn default() -> Self {
+        Self {
+            density: 1000.0,
+            viscosity: 0.01,
+            speed_of_sound: Auto::Auto,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BoxSpec {
+    pub min: [f64; 3],
+    pub max: [f64; 3],
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FluidBlock {
+    pub min: [f64; 3],
+    pub max: [f64; 3],
+    #[serde(default)]
+    pub velocity: [f64; 3],
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Emitter {
+    pub position: [f64; 3],
+    pub direction: [f64; 3],
+    pub radius: f64,
+    pub speed: f64,
+    #[serde(default)]
+    pub start: f64,
+    #[serde(default = "forever")]
+    pub end: f64,
+}
+
+fn forever() -> f64 {
+    f64::INFINITY
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum KindSpec {
+    #[default]
+    Auto,
+    Solid,
+    Container,
+    Shell,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum BoundarySpec {
+    #[default]
+    Reconstructed,
+    Particles,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+pub enum SlipSpec {
+    #[default]
+    #[serde(rename = "no-slip")]
+    NoSlip,
+    #[serde(rename = "free-slip")]
+    FreeSlip,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallSpec {
+    pub mesh: Option<PathBuf>,
+    #[serde(rename = "box")]
+    pub box_: Option<BoxSpec>,
+    #[serde(default)]
+    pub kind: KindSpec,
+    #[serde(default)]
+    pub boundary: BoundarySpec,
+    #[serde(default)]
+    pub slip: SlipSpec,
+    #[serde(default)]
+    pub translate: [f64; 3],
+    #[serde(default)]
+    pub rotate_deg: [f64; 3],
+    #[serde(default = "one")]
+    pub scale: f64,
+    #[serde(default)]
+    pub voxel_size: Auto,
+    #[serde(default = "half")]
+    pub k: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn half() -> f64 {
+    0.5
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Output {
+    pub dir: PathBuf,
+}
+
+impl Default for Output {
+    fn default() -> Self {
+        Self { dir: "out".into() }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    #[serde(default)]
+    pub simulation: Simulation,
+    #[serde(default)]
+    pub fluid: Fluid,
+    #[serde(default)]
+    pub fluid_block: Vec<FluidBlock>,
+    #[serde(default)]
+    pub emitter: Vec<Emitter>,
+    #[serde(default)]
+    pub wall: Vec<WallSpec>,
+    #[serde(default)]
+    pub output: Output,
+    /// Directory of the scene file: mesh paths and `output.dir` are relative to it.
+    #[serde(skip)]
+    pub base_dir: PathBuf,
+}
+
+/// A scene that cannot be used, with the file name and the problem in one line.
+#[derive(Debug, thiserror::Error)]
+#[error("{file}: {message}")]
+pub struct SceneError {
+    pub file: String,
+    pub message: String,
+}
+
+impl Scene {
+    /// Reads and checks a scene file (`.toml`, or `.json` with the same structure).
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        let file = path.display().to_string();
+        let err = |message: String| SceneError {
+            file: file.clone(),
+            message,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| err(format!("cannot read: {e}")))?;
+        let is_json = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        let mut scene = if is_json {
+            Self::from_json(&text).map_err(err)?
+        } else {
+            Self::from_toml(&text).map_err(err)?
+        };
+        scene.base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        scene.validate().map_err(err)?;
+        Ok(scene)
+    }
+
+    /// Parses TOML text; the error is one line, with line:column when known.
+    pub fn from_toml(text: &str) -> Result<Scene, String> {
+        toml::from_str(text).map_err(|e: toml::de::Error| {
+            let msg = e.message().trim().to_string();
+            match e.span() {
+                Some(span) => {
+                    let before = &text[..span.start.min(text.len())];
+                    let line = before.matches('\n').count() + 1;
+                    let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+                    format!("line {line}, column {col}: {msg}")
+                }
+                None => msg,
+            }
+        })
+    }
+
+    pub fn from_json(text: &str) -> Result<Scene, String> {
+        serde_json::from_str(text).map_err(|e| e.to_string())
+    }
+
+    /// Checks values that the types alone do not: signs, ranges, finiteness, one shape per wall.
+    pub fn validate(&self) -> Result<(), String> {
+        let s = &self.simulation;
+        positive("simulation.particle_radius", s.particle_radius)?;
+        non_negative("simulation.duration", s.duration)?;
+        positive("simulation.frame_rate", s.frame_rate)?;
+        finite3("simulation.gravity", s.gravity)?;
+        if let Auto::Value(dt) = s.time_step {
+            positive("simulation.time_step", dt)?;
+        }
+        if !(s.cfl > 0.0 && s.cfl <= 1.0) {
+            return Err(format!("simulation.cfl must be in (0, 1], got {}", s.cfl));
+        }
+        if let Auto::Value(g) = s.wall_gap {
+            positive("simulation.wall_gap", g)?;
+        }
+        if let Some(d) = &s.domain {
+            check_box("simulation.domain", d)?;
+        }
+        positive("fluid.density", self.fluid.density)?;
+        non_negative("fluid.viscosity", self.fluid.viscosity)?;
+        if let Auto::Value(c) = self.fluid.speed_of_sound {
+            positive("fluid.speed_of_sound", c)?;
+        }
+        for (i, b) in self.fluid_block.iter().enumerate() {
+            let key = format!("fluid_block[{i}]");
+            check_box(
+                &key,
+                &BoxSpec {
+                    min: b.min,
+                    max: b.max,
+                },
+            )?;
+            finite3(&format!("{key}.velocity"), b.velocity)?;
+        }
+        for (i, e) in self.emitter.iter().enumerate() {
+            let key = format!("emitter[{i}]");
+            finite3(&format!("{key}.position"), e.position)?;
+            finite3(&format!("{key}.direction"), e.direction)?;
+            if e.direction.iter().all(|&x| x == 0.0) {
+                return Err(format!("{key}.direction must not be zero"));
+            }
+            positive(&format!("{key}.radius"), e.radius)?;
+            positive(&format!("{key}.speed"), e.speed)?;
+            non_negative(&format!("{key}.start"), e.start)?;
+            if e.end.is_nan() || e.end < e.start {
+                return Err(format!("{key}.end must be >= start, got {}", e.end));
+            }
+        }
+        if self.fluid_block.is_empty() && self.emitter.is_empty() {
+            return Err("the scene has no fluid: add a [[fluid_block]] or an [[emitter]]".into());
+        }
+        for (i, w) in self.wall.iter().enumerate() {
+            let key = format!("wall[{i}]");
+            match (&w.mesh, &w.box_) {
+                (Some(_), Some(_)) => {
+                    return Err(format!("{key}: give either mesh or box, not both"))
+                }
+                (None, None) => {
+                    return Err(format!(
+                        "{key}: needs a mesh = \"file\" or a box = {{ min, max }}"
+                    ))
+                }
+                (None, Some(b)) => check_box(&format!("{key}.box"), b)?,
+                (Some(_), None) => {}
+            }
+            finite3(&format!("{key}.translate"), w.translate)?;
+            finite3(&format!("{key}.rotate_deg"), w.rotate_deg)?;
+            positive(&format!("{key}.scale"), w.scale)?;
+            if let Auto::Value(a) = w.voxel_size {
+                positive(&format!("{key}.voxel_size"), a)?;
+            }
+            if !(w.k > 0.0 && w.k < 1.0) {
+                return Err(format!("{key}.k must be in (0, 1), got {}", w.k));
+            }
+        }
+        Ok(())
+    }
+
+    /// Path of a file named in the scene (relative to the scene's directory).
+    pub fn resolve(&self, p: &Path) -> PathBuf {
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.base_dir.join(p)
+        }
+    }
+}
+
+fn positive(key: &str, v: f64) -> Result<(), String> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(format!("{key} must be a positive number, got {v}"))
+    }
+}
+
+fn non_negative(key: &str, v: f64) -> Result<(), String> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(format!("{key} must be a finite number >= 0, got {v}"))
+    }
+}
+
+fn finite3(key: &str, v: [f64; 3]) -> Result<(), String> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(format!("{key} must be finite, got {v:?}"))
+    }
+}
+
+fn check_box(key: &str, b: &BoxSpec) -> Result<(), String> {
+    finite3(&format!("{key}.min"), b.min)?;
+    finite3(&format!("{key}.max"), b.max)?;
+    if (0..3).any(|k| b.min[k] >= b.max[k]) {
+        return Err(format!(
+            "{key}: min {:?} must be below max {:?} on every axis",
+            b.min, b.max
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = "[[fluid_block]]\nmin = [0, 0, 0]\nmax = [0.1, 0.1, 0.1]\n";
+
+    #[test]
+    fn defaults_follow_the_spec() {
+        let s = Scene::from_toml(MINIMAL).unwrap();
+        s.validate().unwrap();
+        assert_eq!(s.simulation.cfl, 0.4);
+        assert_eq!(s.simulation.gravity, [0.0, 0.0, -9.81]);
+        assert_eq!(s.fluid.density, 1000.0);
+        assert_eq!(s.output.dir, PathBuf::from("out"));
+    }
+
+    #[test]
+    fn unknown_key_is_named_with_its_line() {
+        let e = Scene::from_toml(&format!("{MINIMAL}[simulation]\nparticle_radus = 0.01\n"))
+            .unwrap_err();
+        assert!(e.contains("particle_radus") && e.contains("line 5"), "{e}");
+    }
+
+    #[test]
+    fn wrong_type_and_bad_values_are_named() {
+        let e = Scene::from_toml(&format!("{MINIMAL}[simulation]\ncfl = \"fast\"\n")).unwrap_err();
+        assert!(e.contains("line 5"), "{e}");
+        let s =
+            Scene::from_toml(&format!("{MINIMAL}[simulation]\nparticle_radius = nan\n")).unwrap();
+        assert!(s
+            .validate()
+            .unwrap_err()
+            .contains("simulation.particle_radius"));
+        let s = Scene::from_toml(&format!("{MINIMAL}[[wall]]\nk = 0.5\n")).unwrap();
+        assert!(s.validate().unwrap_err().contains("wall[0]"));
+        let e = Scene::from_toml(&format!("{MINIMAL}[fluid]\nspeed_of_sound = \"fast\"\n"))
+            .unwrap_err();
+        assert!(e.contains("auto"), "{e}");
+    }
+
+    #[test]
+    fn json_scenes_share_the_structure() {
+        let s = Scene::from_json(
+            r#"{"fluid_block":[{"min":[0,0,0],"max":[1,1,1]}],"fluid":{"speed_of_sound":30}}"#,
+        )
+        .unwrap();
+        assert_eq!(s.fluid.speed_of_sound, Auto::Value(30.0));
+    }
+}

@@ -1,0 +1,355 @@
+//! Turns a [`Scene`] into a ready [`Solver`]: particle parameters, wall meshes and their discrete
+//! boundaries, the initial fluid lattice, emitters and the simulation domain.
+
+use anyhow::{bail, Result};
+use glam::{DVec3, Vec3A};
+
+use crate::scene::{Auto, BoundarySpec, KindSpec, Scene, SlipSpec};
+use crate::solver::{Params, Particles, Slip, Solver, SolverWall};
+use crate::wall::{DiscreteBoundary, TriMesh, WallKind};
+
+/// A wall as loaded: the world-space mesh (as written in the scene, before any inversion) and
+/// what the solver made of it. Tests and renders use `mesh` as the independent reference.
+#[derive(Clone, Debug)]
+pub struct WallInfo {
+    pub label: String,
+    pub mesh: TriMesh,
+    pub kind: WallKind,
+}
+
+/// A round jet of fresh particles (SPEC sec. 11 `[[emitter]]`).
+#[derive(Clone, Debug)]
+pub struct Emitter {
+    pub position: Vec3A,
+    pub direction: Vec3A,
+    pub speed: f32,
+    pub start: f64,
+    pub end: f64,
+    /// Lattice points of the jet's disk (spacing 2r), relative to `position`.
+    disk: Vec<Vec3A>,
+    /// Distance the last emitted layer has travelled since it was emitted.
+    travelled: f32,
+}
+
+impl Emitter {
+    /// Emits the layers due after a step of `dt` ending at `time`.
+    pub fn emit(&mut self, solver: &mut Solver, time: f64, dt: f32) -> usize {
+        if time < self.start || time - dt as f64 >= self.end {
+            return 0;
+        }
+        let spacing = 2.0 * solver.params.radius;
+        self.travelled += self.speed * dt;
+        let mut emitted = 0;
+        while self.travelled >= spacing {
+            self.travelled -= spacing;
+            // the layer has already moved `travelled` since it should have been emitted
+            let base = self.position + self.direction * self.travelled;
+            for &q in &self.disk {
+                solver.add_particle(base + q, self.direction * self.speed);
+            }
+            emitted += self.disk.len();
+        }
+        emitted
+    }
+
+    pub fn is_active(&self, time: f64) -> bool {
+        time < self.end
+    }
+}
+
+/// Everything needed to run a scene.
+pub struct Simulation {
+    pub solver: Solver,
+    pub emitters: Vec<Emitter>,
+    pub walls: Vec<WallInfo>,
+    /// Particles outside this box are removed.
+    pub domain: (Vec3A, Vec3A),
+    /// Lattice particles dropped at the start because they were inside or too close to a wall.
+    pub dropped_at_start: usize,
+    /// Particles removed so far because they left `domain`.
+    pub removed_outside: usize,
+}
+
+fn v3(a: [f64; 3]) -> DVec3 {
+    DVec3::from_array(a)
+}
+
+fn v3a(a: [f64; 3]) -> Vec3A {
+    Vec3A::new(a[0] as f32, a[1] as f32, a[2] as f32)
+}
+
+impl Simulation {
+    pub fn from_scene(scene: &Scene) -> Result<Simulation> {
+        let sim = &scene.simulation;
+        let r = sim.particle_radius;
+        let spacing = 2.0 * r;
+        let h = 4.0 * r;
+        let rho0 = scene.fluid.density;
+
+        // Walls first: the fluid lattice is cut against them.
+        let mut walls = Vec::new();
+        let mut solver_walls = Vec::new();
+        for (i, w) in scene.wall.iter().enumerate() {
+            if w.boundary == BoundarySpec::Particles {
+                bail!("wall[{i}]: boundary = \"particles\" (the particle-wall baseline) is not available in this build");
+            }
+            let (mut mesh, label, default_kind) = match (&w.mesh, &w.box_) {
+                (Some(path), _) => {
+                    let full = scene.resolve(path);
+                    let mesh = TriMesh::load(&full)?;
+                    (mesh, full.display().to_string(), None)
+                }
+                (None, Some(b)) => (
+                    TriMesh::from_box(v3(b.min), v3(b.max)),
+                    format!("wall[{i}] box"),
+                    Some(WallKind::Container),
+                ),
+                (None, None) => unreachable!("validated"),
+            };
+            mesh.transform(w.scale, v3(w.rotate_deg), v3(w.translate));
+            let a = match w.voxel_size {
+                Auto::Auto => spacing,
+                Auto::Value(a) => a,
+            };
+            let kind = match w.kind {
+                KindSpec::Solid => WallKind::Solid,
+                KindSpec::Container => WallKind::Container,
+                KindSpec::Shell => WallKind::Shell,
+                KindSpec::Auto => default_kind.unwrap_or(if mesh_is_closed(&mesh) {
+                    WallKind::Solid
+                } else {
+                    WallKind::Shell
+                }),
+            };
+            let boundary = DiscreteBoundary::build(&mesh, kind, a, w.k, h + a, &label)?;
+            let slip = match w.slip {
+                SlipSpec::NoSlip => Slip::NoSlip,
+                SlipSpec::FreeSlip => Slip::FreeSlip,
+            };
+            solver_walls.push(SolverWall {
+                boundary,
+                slip,
+                kind,
+            });
+            walls.push(WallInfo { label, mesh, kind });
+        }
+
+        // Fluid lattice: centres at min + r + 2r i, filling each block.
+        let wall_gap = match sim.wall_gap {
+            Auto::Auto => 0.5 * r,
+            Auto::Value(g) => g,
+        };
+        let mut particles = Particles::default();
+        let mut dropped = 0;
+        for b in &scene.fluid_block {
+            let (lo, hi) = (v3(b.min), v3(b.max));
+            let n = ((hi - lo) / spacing + 1e-6).floor().as_uvec3();
+            if n.x == 0 || n.y == 0 || n.z == 0 {
+                bail!("a fluid_block ({:?} .. {:?}) is thinner than one particle spacing 2r = {spacing}", b.min, b.max);
+            }
+            for k in 0..n.z {
+                for j in 0..n.y {
+                    for i in 0..n.x {
+                        let p = lo
+                            + DVec3::splat(r)
+                            + DVec3::new(i as f64, j as f64, k as f64) * spacing;
+                        let p = p.as_vec3a();
+                        let blocked = solver_walls
+                            .iter()
+                            .zip(&walls)
+                            .any(|(w, info)| too_close(w, info, p, wall_gap as f32));
+                        if blocked {
+                            dropped += 1;
+                            continue;
+                        }
+                        particles.push(p, v3a(b.velocity), rho0 as f32);
+                    }
+                }
+            }
+        }
+
+        let gravity = v3(sim.gravity);
+        let emitters: Vec<Emitter> = scene.emitter.iter().map(|e| make_emitter(e, r)).collect();
+
+        // Scene bounds: walls, fluid, emitters.
+        let mut lo = DVec3::splat(f64::MAX);
+        let mut hi = DVec3::splat(f64::MIN);
+        for w in &walls {
+            let (a, b) = w.mesh.bounds();
+            lo = lo.min(a);
+            hi = hi.max(b);
+        }
+        for b in &scene.fluid_block {
+            lo = lo.min(v3(b.min));
+            hi = hi.max(v3(b.max));
+        }
+        for e in &scene.emitter {
+            lo = lo.min(v3(e.position) - e.radius);
+            hi = hi.max(v3(e.position) + e.radius);
+        }
+        let domain = match &sim.domain {
+            Some(d) => (v3a(d.min), v3a(d.max)),
+            None => {
+                let grow = (hi - lo) * 0.5 + DVec3::splat(h);
+                ((lo - grow).as_vec3a(), (hi + grow).as_vec3a())
+            }
+        };
+
+        let sound_speed = match scene.fluid.speed_of_sound {
+            Auto::Value(c) => c,
+            Auto::Auto => {
+                // 10x the fastest speed expected: free fall over the scene's height along
+                // gravity, initial block velocities, jet speeds (keeps density errors ~1 %).
+                let g = gravity.length();
+                let down = if g > 0.0 { gravity / g } else { DVec3::NEG_Z };
+                let fluid_top = scene
+                    .fluid_block
+                    .iter()
+                    .flat_map(|b| corners(v3(b.min), v3(b.max)))
+                    .chain(scene.emitter.iter().map(|e| v3(e.position)))
+                    .map(|p| -p.dot(down))
+                    .fold(f64::MIN, f64::max);
+                let bottom = corners(lo, hi)
+                    .map(|p| -p.dot(down))
+                    .fold(f64::MAX, f64::min);
+                let fall = (2.0 * g * (fluid_top - bottom).max(h)).sqrt();
+                let v_block = scene
+                    .fluid_block
+                    .iter()
+                    .map(|b| v3(b.velocity).length())
+                    .fold(0.0, f64::max);
+                let v_jet = scene.emitter.iter().map(|e| e.speed).fold(0.0, f64::max);
+                10.0 * fall.max(v_block).max(v_jet).max(0.1)
+            }
+        };
+
+        let params = Params {
+            radius: r as f32,
+            h: h as f32,
+            mass: (rho0 * spacing.powi(3) / lattice_density_sum(spacing, h)) as f32,
+            rho0: rho0 as f32,
+            mu: scene.fluid.viscosity as f32,
+            sound_speed: sound_speed as f32,
+            gravity: gravity.as_vec3a(),
+            cfl: sim.cfl as f32,
+            fixed_dt: match sim.time_step {
+                Auto::Auto => None,
+                Auto::Value(dt) => Some(dt as f32),
+            },
+            wall_gap: wall_gap as f32,
+        };
+        Ok(Simulation {
+            solver: Solver::new(params, particles, solver_walls),
+            emitters,
+            walls,
+            domain,
+            dropped_at_start: dropped,
+            removed_outside: 0,
+        })
+    }
+
+    /// One solver step of at most `max_dt`, then emission and removal of escaped particles.
+    /// Returns the step taken.
+    pub fn step(&mut self, max_dt: f32) -> f32 {
+        let dt = self.solver.step(max_dt);
+        let t = self.solver.time;
+        for e in &mut self.emitters {
+            e.emit(&mut self.solver, t, dt);
+        }
+        let (lo, hi) = self.domain;
+        let pos = &self.solver.particles.pos;
+        if pos.iter().any(|p| p.cmplt(lo).any() || p.cmpgt(hi).any()) {
+            let inside: Vec<bool> = pos
+                .iter()
+                .map(|p| p.cmpge(lo).all() && p.cmple(hi).all())
+                .collect();
+            self.solver.particles.retain(|i| inside[i]);
+            self.removed_outside += inside.iter().filter(|&&k| !k).count();
+        }
+        dt
+    }
+}
+
+/// Sum over a cubic lattice of spacing `s` of poly6 W(r_ij) s^3: the density of a lattice
+/// particle per unit of rho0 if each particle had mass rho0 s^3. With h = 2s it is 1.0098, and
+/// the Tait equation turns that 1 % into 7 % of B: a lattice at rest would start far from
+/// equilibrium. So the mass is rho0 s^3 divided by this sum (SPEC's rho0 (2r)^3 up to 1 %).
+pub fn lattice_density_sum(s: f64, h: f64) -> f64 {
+    let kernel = crate::kernels::Poly6::new(h as f32);
+    let n = (h / s).ceil() as i32;
+    let mut sum = 0.0;
+    for i in -n..=n {
+        for j in -n..=n {
+            for k in -n..=n {
+                let r2 = ((i * i + j * j + k * k) as f64) * s * s;
+                sum += kernel.w_r2(r2 as f32) as f64;
+            }
+        }
+    }
+    sum * s.powi(3)
+}
+
+fn corners(lo: DVec3, hi: DVec3) -> impl Iterator<Item = DVec3> {
+    (0..8).map(move |c| {
+        DVec3::new(
+            if c & 1 == 0 { lo.x } else { hi.x },
+            if c & 2 == 0 { lo.y } else { hi.y },
+            if c & 4 == 0 { lo.z } else { hi.z },
+        )
+    })
+}
+
+fn mesh_is_closed(mesh: &TriMesh) -> bool {
+    crate::wall::topology::Topology::build(mesh, "")
+        .map(|t| t.is_closed())
+        .unwrap_or(false)
+}
+
+/// A start position inside a wall, or closer to its plane than the guard allows, is dropped.
+fn too_close(w: &SolverWall, info: &WallInfo, p: Vec3A, gap: f32) -> bool {
+    let near = w.boundary.query(p).is_some_and(|s| {
+        let d = if s.two_sided { s.d.abs() } else { s.d };
+        d < gap
+    });
+    near || info.contains(p)
+}
+
+impl WallInfo {
+    /// Whether `p` is inside the wall material, by the generalized winding number of the
+    /// original mesh: independent of the discrete boundary, so tests can use it as the judge.
+    /// A shell has no inside.
+    pub fn contains(&self, p: Vec3A) -> bool {
+        let w = self.mesh.winding_number(p.as_dvec3());
+        match self.kind {
+            WallKind::Solid => w > 0.5,
+            WallKind::Container => w < 0.5,
+            WallKind::Shell => false,
+        }
+    }
+}
+
+fn make_emitter(e: &crate::scene::Emitter, r: f64) -> Emitter {
+    let dir = v3(e.direction).normalize();
+    let u = dir.any_orthonormal_vector();
+    let w = dir.cross(u);
+    let spacing = 2.0 * r;
+    let n = (e.radius / spacing).floor() as i64;
+    let mut disk = Vec::new();
+    for i in -n..=n {
+        for j in -n..=n {
+            let q = u * (i as f64 * spacing) + w * (j as f64 * spacing);
+            if q.length() <= e.radius {
+                disk.push(q.as_vec3a());
+            }
+        }
+    }
+    Emitter {
+        position: v3a(e.position),
+        direction: dir.as_vec3a(),
+        speed: e.speed as f32,
+        start: e.start,
+        end: e.end,
+        disk,
+        travelled: 0.0,
+    }
+}

@@ -1,0 +1,450 @@
+//! Weakly compressible SPH with reconstructed polygon walls (SPEC sec. 2, 3, 8).
+//!
+//! One step: sort particles into the neighbour grid (and reorder every per-particle array along
+//! the grid's Z-curve), look up each particle's wall plane, sum densities (fluid + analytic wall
+//! weight), evaluate pressure and viscosity forces (fluid + wall), choose the time step, advance
+//! with symplectic Euler, and finally apply the no-penetration guard.
+
+use std::time::Instant;
+
+use glam::Vec3A;
+use rayon::prelude::*;
+
+use crate::grid::{permute, NeighbourGrid};
+use crate::kernels::Kernels;
+use crate::wall::{weights, DiscreteBoundary, WallKind};
+
+/// Slip condition of a wall's viscosity term (SPEC sec. 3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Slip {
+    NoSlip,
+    /// Only the normal component of the relative velocity is damped.
+    FreeSlip,
+}
+
+/// Physical and numerical constants of one simulation.
+#[derive(Clone, Debug)]
+pub struct Params {
+    /// Particle radius r: spacing 2r, support h = 4r, mass rho0 (2r)^3.
+    pub radius: f32,
+    pub h: f32,
+    pub mass: f32,
+    pub rho0: f32,
+    /// Dynamic viscosity mu (Pa s).
+    pub mu: f32,
+    /// Speed of sound c of the Tait equation.
+    pub sound_speed: f32,
+    pub gravity: Vec3A,
+    /// CFL number lambda: dt <= lambda h / (c + |v|max).
+    pub cfl: f32,
+    /// A fixed step replaces the CFL condition when set.
+    pub fixed_dt: Option<f32>,
+    /// Minimum distance to a wall plane that the guard restores (SPEC sec. 8).
+    pub wall_gap: f32,
+}
+
+impl Params {
+    /// Tait stiffness B = rho0 c^2 / gamma, gamma = 7.
+    pub fn tait_b(&self) -> f32 {
+        self.rho0 * self.sound_speed * self.sound_speed / TAIT_GAMMA
+    }
+}
+
+const TAIT_GAMMA: f32 = 7.0;
+
+/// A wall as the solver sees it: its discrete boundary and its slip condition.
+pub struct SolverWall {
+    pub boundary: DiscreteBoundary,
+    pub slip: Slip,
+    pub kind: WallKind,
+}
+
+/// Structure of arrays for the fluid particles; all arrays share one ordering, which changes
+/// every step (see [`NeighbourGrid`]). `id` keeps each particle's identity across reorders.
+#[derive(Default, Clone)]
+pub struct Particles {
+    pub pos: Vec<Vec3A>,
+    pub vel: Vec<Vec3A>,
+    pub acc: Vec<Vec3A>,
+    pub rho: Vec<f32>,
+    pub pressure: Vec<f32>,
+    pub id: Vec<u32>,
+}
+
+impl Particles {
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    pub fn push(&mut self, pos: Vec3A, vel: Vec3A, rho0: f32) {
+        let id = self.id.len() as u32;
+        self.pos.push(pos);
+        self.vel.push(vel);
+        self.acc.push(Vec3A::ZERO);
+        self.rho.push(rho0);
+        self.pressure.push(0.0);
+        self.id.push(id);
+    }
+
+    /// Keeps the particles for which `keep(i)` is true.
+    pub fn retain(&mut self, keep: impl Fn(usize) -> bool) {
+        let idx: Vec<usize> = (0..self.len()).filter(|&i| keep(i)).collect();
+        fn pick<T: Copy>(v: &mut Vec<T>, idx: &[usize]) {
+            *v = idx.iter().map(|&i| v[i]).collect();
+        }
+        pick(&mut self.pos, &idx);
+        pick(&mut self.vel, &idx);
+        pick(&mut self.acc, &idx);
+        pick(&mut self.rho, &idx);
+        pick(&mut self.pressure, &idx);
+        pick(&mut self.id, &idx);
+    }
+}
+
+/// Seconds spent per phase, accumulated over steps.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PhaseTimes {
+    pub neighbour_search: f64,
+    pub wall_query: f64,
+    pub density: f64,
+    pub forces: f64,
+    pub integration: f64,
+}
+
+impl PhaseTimes {
+    pub fn total(&self) -> f64 {
+        self.neighbour_search + self.wall_query + self.density + self.forces + self.integration
+    }
+}
+
+/// Per wall, per particle: the plane seen this step (d = INFINITY when out of reach).
+/// For two-sided shell planes `d >= 0` and `normal` already point to the particle's side.
+#[derive(Default)]
+struct WallSamples {
+    d: Vec<f32>,
+    normal: Vec<Vec3A>,
+}
+
+pub struct Solver {
+    pub params: Params,
+    kernels: Kernels,
+    pub particles: Particles,
+    pub walls: Vec<SolverWall>,
+    grid: NeighbourGrid,
+    samples: Vec<WallSamples>,
+    scratch_v3: Vec<Vec3A>,
+    scratch_f: Vec<f32>,
+    scratch_u: Vec<u32>,
+    /// Positions at the start of the step, for the exact crossing guard.
+    old_pos: Vec<Vec3A>,
+    pub time: f64,
+    pub steps: u64,
+    pub timings: PhaseTimes,
+    /// Particles the guard had to move this run (plane push or exact crossing).
+    pub guard_plane_hits: u64,
+    pub guard_crossing_hits: u64,
+}
+
+impl Solver {
+    pub fn new(params: Params, particles: Particles, walls: Vec<SolverWall>) -> Self {
+        let kernels = Kernels::new(params.h);
+        let samples = walls.iter().map(|_| WallSamples::default()).collect();
+        Self {
+            grid: NeighbourGrid::new(params.h),
+            params,
+            kernels,
+            particles,
+            walls,
+            samples,
+            scratch_v3: Vec::new(),
+            scratch_f: Vec::new(),
+            scratch_u: Vec::new(),
+            old_pos: Vec::new(),
+            time: 0.0,
+            steps: 0,
+            timings: PhaseTimes::default(),
+            guard_plane_hits: 0,
+            guard_crossing_hits: 0,
+        }
+    }
+
+    /// Advances by one step of at most `max_dt` seconds; returns the step taken.
+    pub fn step(&mut self, max_dt: f32) -> f32 {
+        let t0 = Instant::now();
+        self.sort_particles();
+        let t1 = Instant::now();
+        self.query_walls();
+        let t2 = Instant::now();
+        self.compute_density_and_pressure();
+        let t3 = Instant::now();
+        self.compute_accelerations();
+        let t4 = Instant::now();
+        let dt = self.time_step().min(max_dt);
+        self.integrate(dt);
+        let t5 = Instant::now();
+        self.timings.neighbour_search += (t1 - t0).as_secs_f64();
+        self.timings.wall_query += (t2 - t1).as_secs_f64();
+        self.timings.density += (t3 - t2).as_secs_f64();
+        self.timings.forces += (t4 - t3).as_secs_f64();
+        self.timings.integration += (t5 - t4).as_secs_f64();
+        self.time += dt as f64;
+        self.steps += 1;
+        dt
+    }
+
+    fn sort_particles(&mut self) {
+        self.grid.build(&self.particles.pos);
+        let order = self.grid.order();
+        let p = &mut self.particles;
+        permute(&mut p.pos, &mut self.scratch_v3, order);
+        permute(&mut p.vel, &mut self.scratch_v3, order);
+        permute(&mut p.rho, &mut self.scratch_f, order);
+        permute(&mut p.pressure, &mut self.scratch_f, order);
+        permute(&mut p.id, &mut self.scratch_u, order);
+        // acc is recomputed every step and needs no reorder, only the right length.
+        p.acc.resize(p.pos.len(), Vec3A::ZERO);
+    }
+
+    /// Nearest-voxel plane per particle and wall (eq. 15); shell planes are turned towards the
+    /// particle's side.
+    fn query_walls(&mut self) {
+        let n = self.particles.len();
+        let pos = &self.particles.pos;
+        for (wall, s) in self.walls.iter().zip(self.samples.iter_mut()) {
+            s.d.resize(n, f32::INFINITY);
+            s.normal.resize(n, Vec3A::ZERO);
+            s.d.par_iter_mut()
+                .zip(s.normal.par_iter_mut())
+                .zip(pos.par_iter())
+                .with_min_len(512)
+                .for_each(|((d, nrm), &p)| match wall.boundary.query(p) {
+                    Some(w) if w.two_sided && w.d < 0.0 => {
+                        *d = -w.d;
+                        *nrm = -w.normal;
+                    }
+                    Some(w) => {
+                        *d = w.d;
+                        *nrm = w.normal;
+                    }
+                    None => *d = f32::INFINITY,
+                });
+        }
+    }
+
+    fn compute_density_and_pressure(&mut self) {
+        let (k, prm) = (&self.kernels, &self.params);
+        let (mass, rho0, h, b) = (prm.mass, prm.rho0, prm.h, prm.tait_b());
+        let pos = &self.particles.pos;
+        let grid = &self.grid;
+        let samples = &self.samples;
+        self.particles
+            .rho
+            .par_iter_mut()
+            .zip(self.particles.pressure.par_iter_mut())
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(i, (rho, p))| {
+                let xi = pos[i];
+                let mut sum = 0.0;
+                grid.for_each_neighbour_range(xi, |s, e| {
+                    for xj in &pos[s..e] {
+                        sum += k.poly6.w_r2((*xj - xi).length_squared());
+                    }
+                });
+                let mut r = mass * sum;
+                for ws in samples {
+                    r += weights::density(ws.d[i] / h, rho0); // eq. 8-10
+                }
+                *rho = r;
+                // Tait equation, negative pressure clamped (no tensile instability).
+                *p = (b * ((r / rho0).powi(7) - 1.0)).max(0.0);
+            });
+    }
+
+    fn compute_accelerations(&mut self) {
+        let (k, prm) = (&self.kernels, &self.params);
+        let (mass, mu, h, g) = (prm.mass, prm.mu, prm.h, prm.gravity);
+        let h2 = h * h;
+        let Particles {
+            pos,
+            vel,
+            rho,
+            pressure: pr,
+            acc,
+            ..
+        } = &mut self.particles;
+        let (pos, vel, rho, pr) = (&*pos, &*vel, &*rho, &*pr);
+        let grid = &self.grid;
+        let walls = &self.walls;
+        let samples = &self.samples;
+        acc.par_iter_mut()
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(i, acc)| {
+                let (xi, vi, pi) = (pos[i], vel[i], pr[i]);
+                let mut f_p = Vec3A::ZERO;
+                let mut f_v = Vec3A::ZERO;
+                grid.for_each_neighbour_range(xi, |s, e| {
+                    for j in s..e {
+                        let rij = xi - pos[j];
+                        let r2 = rij.length_squared();
+                        if r2 >= h2 || j == i {
+                            continue;
+                        }
+                        let r = r2.sqrt().max(1e-9);
+                        let inv_rho_j = mass / rho[j];
+                        // eq. 6: -sum m (p_i + p_j) / (2 rho_j) grad W, grad W = -|grad W| r_hat
+                        f_p += rij * (0.5 * (pi + pr[j]) * inv_rho_j * k.spiky.magnitude(r) / r);
+                        // eq. 7: mu sum m (v_j - v_i) / rho_j lap W
+                        f_v += (vel[j] - vi) * (inv_rho_j * k.visc.lap(r));
+                    }
+                });
+                let mut f = f_p + f_v * mu;
+                for (wall, ws) in walls.iter().zip(samples) {
+                    let d = ws.d[i];
+                    if d >= h {
+                        continue;
+                    }
+                    let (alpha, n) = (d / h, ws.normal[i]);
+                    f += n * (pi * weights::pressure(alpha, h));
+                    let rel = -vi; // static wall: v_wall = 0
+                    let rel = match wall.slip {
+                        Slip::NoSlip => rel,
+                        Slip::FreeSlip => n * rel.dot(n),
+                    };
+                    f += rel * weights::viscosity(alpha, mu, h); // eq. 11-13
+                }
+                *acc = f / rho[i] + g;
+            });
+    }
+
+    /// CFL, force and viscous limits (SPEC sec. 2), or the fixed step.
+    pub fn time_step(&self) -> f32 {
+        let prm = &self.params;
+        if let Some(dt) = prm.fixed_dt {
+            return dt;
+        }
+        let (vmax2, amax2) = self
+            .particles
+            .vel
+            .par_iter()
+            .zip(self.particles.acc.par_iter())
+            .map(|(v, a)| (v.length_squared(), a.length_squared()))
+            .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+        let cfl = prm.cfl * prm.h / (prm.sound_speed + vmax2.sqrt());
+        let force = 0.25 * (prm.h / amax2.sqrt().max(1e-12)).sqrt();
+        let viscous = 0.125 * prm.h * prm.h * prm.rho0 / prm.mu.max(1e-12);
+        cfl.min(force).min(viscous)
+    }
+
+    /// Symplectic Euler, then the no-penetration guard of SPEC sec. 8.
+    fn integrate(&mut self, dt: f32) {
+        let part = &mut self.particles;
+        self.old_pos.clear();
+        self.old_pos.extend_from_slice(&part.pos);
+        part.vel
+            .par_iter_mut()
+            .zip(part.pos.par_iter_mut())
+            .zip(part.acc.par_iter())
+            .with_min_len(1024)
+            .for_each(|((v, x), a)| {
+                *v += *a * dt;
+                *x += *v * dt;
+            });
+        let (plane_hits, crossing_hits) = self.guard();
+        self.guard_plane_hits += plane_hits;
+        self.guard_crossing_hits += crossing_hits;
+    }
+
+    /// Wall weights are soft: a particle that came closer than `wall_gap` to the wall plane it
+    /// saw at the start of the step (so on the side it came from) is put back to that distance and
+    /// loses its velocity into the wall. Then the motion segment of every particle near a wall is
+    /// checked against the original mesh, and a particle whose segment crosses a triangle is
+    /// stopped just before it: since particles start outside, none can end inside. Returns how
+    /// many particles each of the two corrections moved.
+    fn guard(&mut self) -> (u64, u64) {
+        let gap = self.params.wall_gap;
+        let h = self.params.h;
+        let part = &mut self.particles;
+        let old = &self.old_pos;
+        let walls = &self.walls;
+        let samples = &self.samples;
+        part.pos
+            .par_iter_mut()
+            .zip(part.vel.par_iter_mut())
+            .enumerate()
+            .with_min_len(512)
+            .map(|(i, (x, v))| {
+                let mut hits = (0u64, 0u64);
+                for (wall, ws) in walls.iter().zip(samples) {
+                    let d_old = ws.d[i];
+                    if d_old.is_finite() {
+                        let n = ws.normal[i];
+                        let d = d_old + (*x - old[i]).dot(n);
+                        if d < gap {
+                            *x += n * (gap - d);
+                            let vn = v.dot(n);
+                            if vn < 0.0 {
+                                *v -= n * vn;
+                            }
+                            hits.0 += 1;
+                        }
+                    } else if (*x - old[i]).length_squared() < h * h {
+                        // No voxel within h + a at the start: the mesh is more than h away.
+                        continue;
+                    }
+                    if let Some(c) = wall.boundary.first_crossing(old[i], *x) {
+                        // Stop short of the hit, on the segment from a point known to be
+                        // outside; if rounding still lands on or past a triangle, stay put.
+                        *x = old[i] + (*x - old[i]) * (c.t * 0.999);
+                        if wall.boundary.first_crossing(old[i], *x).is_some() {
+                            *x = old[i];
+                        }
+                        let vn = v.dot(c.normal);
+                        if vn < 0.0 {
+                            *v -= c.normal * vn;
+                        }
+                        hits.1 += 1;
+                    }
+                }
+                hits
+            })
+            .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+    }
+
+    /// Density of every particle from the last step (for statistics).
+    pub fn densities(&self) -> &[f32] {
+        &self.particles.rho
+    }
+
+    /// Adds particles (emitters); they take part from the next step on.
+    pub fn add_particle(&mut self, pos: Vec3A, vel: Vec3A) {
+        let rho0 = self.params.rho0;
+        self.particles.push(pos, vel, rho0);
+    }
+
+    /// Bytes of the solver's per-particle and grid buffers (for memory reports).
+    pub fn heap_bytes(&self) -> usize {
+        let p = &self.particles;
+        let v3 = std::mem::size_of::<Vec3A>();
+        let per_wall: usize = self
+            .samples
+            .iter()
+            .map(|s| s.d.capacity() * 4 + s.normal.capacity() * v3)
+            .sum();
+        (p.pos.capacity()
+            + p.vel.capacity()
+            + p.acc.capacity()
+            + self.scratch_v3.capacity()
+            + self.old_pos.capacity())
+            * v3
+            + (p.rho.capacity() + p.pressure.capacity() + self.scratch_f.capacity()) * 4
+            + (p.id.capacity() + self.scratch_u.capacity()) * 4
+            + per_wall
+            + self.grid.heap_bytes()
+    }
+}

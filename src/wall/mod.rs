@@ -1,0 +1,56 @@
+//! Walls: triangle meshes turned into a *discrete boundary* — a thin shell of voxels, each carrying
+//! the local approximating plane <n, r, d> — plus the analytic wall weights (SPEC sec. 3-6).
+//!
+//! Layout: `mesh` (loading, transforms, winding number), `topology` (edge adjacency, one-rings,
+//! validation), `planes` (face / edge / vertex planes, sec. 5), `voxelizer` (exact triangle-box
+//! voxelization, per-voxel feature choice), `query` (nearest-voxel lookup, exact segment
+//! crossing), `weights` (F_rho, F_v, F_p of sec. 3).
+
+pub mod mesh;
+pub mod planes;
+pub mod query;
+pub mod topology;
+pub mod voxelizer;
+pub mod weights;
+
+pub use mesh::{MeshError, TriMesh};
+pub use query::DiscreteBoundary;
+
+pub use planes::DEFAULT_K;
+pub use query::NearestVoxel;
+pub use voxelizer::{Feature, Voxel};
+
+use glam::Vec3A;
+
+/// Which side of a mesh the fluid lives on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WallKind {
+    /// Closed mesh, wall inside, fluid outside (normals point into the fluid).
+    Solid,
+    /// Closed mesh, fluid inside (the mesh is used inverted).
+    Container,
+    /// Zero-thickness two-sided shell: a particle uses the side it is on.
+    Shell,
+}
+
+/// What a particle learns from the discrete boundary (eq. 15).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallSample {
+    /// Signed distance to the nearest voxel's plane, positive on the side `normal` points to.
+    pub d: f32,
+    /// Unit plane normal (body frame).
+    pub normal: Vec3A,
+    /// True for planes of a shell that have fluid on both sides (face, interior edge and
+    /// interior vertex planes of a shell); the caller flips `d` and `normal` when `d < 0`.
+    /// False for one-sided planes (solid, container, and a shell's knife-edge border planes).
+    pub two_sided: bool,
+}
+
+/// First intersection of a motion segment with the original mesh.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Crossing {
+    /// Segment parameter in [0, 1] of the hit.
+    pub t: f32,
+    /// Unit normal of the triangle hit, oriented towards the segment's start point.
+    pub normal: Vec3A,
+}

@@ -1,0 +1,402 @@
+//! Exact voxelization of a mesh into the discrete boundary's voxels, each with one plane
+//! (SPEC sec. 4.1-4.2 and 5).
+
+use glam::{DVec3, IVec3, Vec3A};
+use rayon::prelude::*;
+
+use super::mesh::TriMesh;
+use super::planes::{edge_plane, face_plane, vertex_plane, Plane};
+use super::topology::Topology;
+
+/// Cell coordinates must lie in [-CELL_LIMIT, CELL_LIMIT) to be packed into a key.
+pub const CELL_LIMIT: i32 = 1 << 20;
+
+/// Key of a cell: 21 bits per coordinate, z major, so keys sort like (z, y, x).
+/// `None` outside the packable range.
+pub fn cell_key(cell: IVec3) -> Option<u64> {
+    let range = -CELL_LIMIT..CELL_LIMIT;
+    if !(range.contains(&cell.x) && range.contains(&cell.y) && range.contains(&cell.z)) {
+        return None;
+    }
+    let field = |c: i32| (c + CELL_LIMIT) as u64;
+    Some(field(cell.z) << 42 | field(cell.y) << 21 | field(cell.x))
+}
+
+/// The cubic grid of cell size a whose cell i covers [i a, (i + 1) a) on each axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Grid {
+    pub cell_size: f64,
+}
+
+impl Grid {
+    /// The cell containing `p` (coordinates saturate far outside the i32 range).
+    pub fn cell_of(&self, p: DVec3) -> IVec3 {
+        (p / self.cell_size).floor().as_ivec3()
+    }
+
+    pub fn cell_centre(&self, cell: IVec3) -> DVec3 {
+        (cell.as_dvec3() + 0.5) * self.cell_size
+    }
+
+    /// Closed bounds of `cell`, widened by `margin` on every side.
+    fn cell_bounds(&self, cell: IVec3, margin: f64) -> (DVec3, DVec3) {
+        let lo = cell.as_dvec3() * self.cell_size;
+        (lo - margin, lo + self.cell_size + margin)
+    }
+}
+
+/// Which mesh feature a voxel's plane comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Feature {
+    Face(u32),
+    Edge(u32),
+    Vertex(u32),
+}
+
+/// One voxel of the discrete boundary: the triple <n_j, r_j, d_j> (eq. 14), its plane being
+/// `(r - r_j) . n_j + d_j = 0`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Voxel {
+    /// r_j, the cell centre.
+    pub centre: Vec3A,
+    /// n_j, unit, pointing to the fluid side.
+    pub normal: Vec3A,
+    pub cell: IVec3,
+    /// d_j, the signed distance of r_j to the plane.
+    pub d: f32,
+    /// The plane has fluid on both sides (a shell's face, interior edge or interior vertex).
+    pub two_sided: bool,
+    pub feature: Feature,
+}
+
+/// Voxels sorted by cell key, with the triangles overlapping each.
+#[derive(Clone, Debug, Default)]
+pub struct Voxelization {
+    pub voxels: Vec<Voxel>,
+    /// Triangles overlapping voxel j: `triangles[triangle_offsets[j]..triangle_offsets[j + 1]]`.
+    pub triangle_offsets: Vec<u32>,
+    pub triangles: Vec<u32>,
+}
+
+/// The voxelizer widens every cell by this fraction of a on each side, so that a triangle,
+/// edge or vertex lying on a cell face belongs to every cell it touches despite rounding
+/// (a face at z = 0.16 must not miss both cells of size 0.02 around it).
+pub const CELL_WIDENING: f64 = 1e-9;
+
+/// Voxelizes `mesh` on the grid of cell size `grid.cell_size`: a voxel is a cell that some
+/// triangle really overlaps (closed cell widened by [`CELL_WIDENING`], exact separating-axis
+/// test). Every cell coordinate
+/// must be packable (see [`cell_key`]); the caller checks the mesh extent.
+///
+/// Each voxel gets one plane, chosen by what the (closed) cell contains:
+/// 1. mesh vertices: the vertex plane of the vertex nearest the cell centre;
+/// 2. else mesh edges passing through it: the edge plane of the edge nearest the centre
+///    (point-segment distance);
+/// 3. else the face plane of the overlapping triangle nearest the centre.
+///
+/// Equal distances go to the lowest vertex, edge or triangle index. With `shell`, face and
+/// interior edge and vertex planes are two-sided; border (knife) planes never are.
+pub fn voxelize(
+    mesh: &TriMesh,
+    topology: &Topology,
+    grid: Grid,
+    ka: f64,
+    shell: bool,
+) -> Voxelization {
+    let mut overlaps: Vec<(u64, u32)> = (0..mesh.triangles.len() as u32)
+        .into_par_iter()
+        .flat_map_iter(|t| {
+            overlapped_cells(&mesh.corners(t), grid)
+                .into_iter()
+                .filter_map(move |cell| cell_key(cell).map(|key| (key, t)))
+        })
+        .collect();
+    overlaps.par_sort_unstable();
+
+    let mut group_starts: Vec<usize> = (0..overlaps.len())
+        .filter(|&i| i == 0 || overlaps[i].0 != overlaps[i - 1].0)
+        .collect();
+    group_starts.push(overlaps.len());
+    let triangles: Vec<u32> = overlaps.iter().map(|&(_, t)| t).collect();
+    let voxels = group_starts
+        .par_windows(2)
+        .map(|w| {
+            let (key, _) = overlaps[w[0]];
+            let cell = cell_of_key(key);
+            let feature = nearest_feature(mesh, topology, grid, cell, &triangles[w[0]..w[1]]);
+            let plane = feature_plane(mesh, topology, feature, ka);
+            let centre = grid.cell_centre(cell);
+            Voxel {
+                centre: centre.as_vec3a(),
+                normal: plane.normal.as_vec3a(),
+                cell,
+                d: plane.signed_distance(centre) as f32,
+                two_sided: shell && !is_border(topology, feature),
+                feature,
+            }
+        })
+        .collect();
+    Voxelization {
+        voxels,
+        triangle_offsets: group_starts.iter().map(|&s| s as u32).collect(),
+        triangles,
+    }
+}
+
+/// Inverse of [`cell_key`].
+pub fn cell_of_key(key: u64) -> IVec3 {
+    let field = |shift: u32| ((key >> shift) & ((1 << 21) - 1)) as i32 - CELL_LIMIT;
+    IVec3::new(field(0), field(21), field(42))
+}
+
+fn feature_plane(mesh: &TriMesh, topology: &Topology, feature: Feature, ka: f64) -> Plane {
+    match feature {
+        Feature::Face(t) => face_plane(mesh, t),
+        Feature::Edge(e) => edge_plane(mesh, topology, e, ka),
+        Feature::Vertex(v) => vertex_plane(mesh, topology, v, ka),
+    }
+}
+
+fn is_border(topology: &Topology, feature: Feature) -> bool {
+    match feature {
+        Feature::Face(_) => false,
+        Feature::Edge(e) => topology.edges()[e as usize].is_border(),
+        Feature::Vertex(v) => topology.fan(v).is_border,
+    }
+}
+
+/// The feature whose plane the voxel at `cell` carries (rule in [`voxelize`]).
+fn nearest_feature(
+    mesh: &TriMesh,
+    topology: &Topology,
+    grid: Grid,
+    cell: IVec3,
+    triangles: &[u32],
+) -> Feature {
+    let centre = grid.cell_centre(cell);
+    let (lo, hi) = grid.cell_bounds(cell, CELL_WIDENING * grid.cell_size);
+    let inside = |p: DVec3| p.cmpge(lo).all() && p.cmple(hi).all();
+    let vertices = triangles
+        .iter()
+        .flat_map(|&t| mesh.triangles[t as usize])
+        .map(|v| (mesh.vertices[v as usize], v))
+        .filter(|&(p, _)| inside(p))
+        .map(|(p, v)| (p.distance_squared(centre), v));
+    if let Some(v) = nearest_index(vertices) {
+        return Feature::Vertex(v);
+    }
+    let edges = triangles
+        .iter()
+        .flat_map(|&t| topology.triangle_edges(t))
+        .filter_map(|e| {
+            let [p, q] = topology.edges()[e as usize]
+                .vertices
+                .map(|v| mesh.vertices[v as usize]);
+            segment_box_overlap(p, q, lo, hi)
+                .then(|| (point_segment_distance_squared(centre, p, q), e))
+        });
+    if let Some(e) = nearest_index(edges) {
+        return Feature::Edge(e);
+    }
+    let faces = triangles
+        .iter()
+        .map(|&t| (point_triangle_distance_squared(centre, &mesh.corners(t)), t));
+    Feature::Face(nearest_index(faces).expect("a voxel overlaps at least one triangle"))
+}
+
+/// Index of the smallest (distance, index) pair: equal distances go to the lowest index.
+fn nearest_index(candidates: impl Iterator<Item = (f64, u32)>) -> Option<u32> {
+    candidates
+        .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+        .map(|(_, i)| i)
+}
+
+/// Cells whose closed box, widened by [`CELL_WIDENING`], `triangle` overlaps. Walks columns
+/// along the axis the triangle's normal is most aligned with, so the work is proportional to
+/// the cells touched rather than to the bounding box volume.
+pub fn overlapped_cells(triangle: &[DVec3; 3], grid: Grid) -> Vec<IVec3> {
+    let a = grid.cell_size;
+    // Candidate ranges are a little wider than the widened cells; the exact test decides.
+    let slack = 4.0 * CELL_WIDENING;
+    let lo_p = triangle[0].min(triangle[1]).min(triangle[2]);
+    let hi_p = triangle[0].max(triangle[1]).max(triangle[2]);
+    let lo = (lo_p / a - slack).floor().as_ivec3();
+    let hi = (hi_p / a + slack).floor().as_ivec3();
+    let normal = (triangle[1] - triangle[0]).cross(triangle[2] - triangle[0]);
+    let w = normal.abs().max_position();
+    let (u, v) = ((w + 1) % 3, (w + 2) % 3);
+    let plane_offset = normal.dot(triangle[0]);
+    let half = DVec3::splat((0.5 + CELL_WIDENING) * a);
+    let mut cells = Vec::new();
+    for i in lo[u]..=hi[u] {
+        for j in lo[v]..=hi[v] {
+            // Range of the triangle's plane along w over the column (extremes at its corners).
+            let (mut w_lo, mut w_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for (du, dv) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                let pu = (i + du) as f64 * a;
+                let pv = (j + dv) as f64 * a;
+                let pw = (plane_offset - normal[u] * pu - normal[v] * pv) / normal[w];
+                w_lo = w_lo.min(pw);
+                w_hi = w_hi.max(pw);
+            }
+            // A zero normal only comes from a degenerate triangle: test the whole column.
+            let (k_lo, k_hi) = if normal[w] == 0.0 {
+                (lo[w], hi[w])
+            } else {
+                (
+                    ((w_lo / a - slack).floor() as i32).max(lo[w]),
+                    ((w_hi / a + slack).floor() as i32).min(hi[w]),
+                )
+            };
+            for k in k_lo..=k_hi {
+                let mut cell = IVec3::ZERO;
+                cell[u] = i;
+                cell[v] = j;
+                cell[w] = k;
+                if triangle_box_overlap(triangle, grid.cell_centre(cell), half) {
+                    cells.push(cell);
+                }
+            }
+        }
+    }
+    cells
+}
+
+/// Exact triangle / closed axis-aligned box overlap by the separating-axis theorem
+/// (Akenine-Moller 2001): the 3 box axes, the triangle normal and the 9 cross products of box
+/// axes and triangle edges. Touching counts as overlapping.
+pub fn triangle_box_overlap(tri: &[DVec3; 3], center: DVec3, half: DVec3) -> bool {
+    let v = tri.map(|p| p - center);
+    let separated = |axis: DVec3| {
+        let p = v.map(|x| axis.dot(x));
+        let r = half.dot(axis.abs());
+        p[0].min(p[1]).min(p[2]) > r || p[0].max(p[1]).max(p[2]) < -r
+    };
+    if [DVec3::X, DVec3::Y, DVec3::Z].into_iter().any(separated) {
+        return false;
+    }
+    let edges = [v[1] - v[0], v[2] - v[1], v[0] - v[2]];
+    if separated(edges[0].cross(edges[1])) {
+        return false;
+    }
+    !edges.iter().any(|&e| {
+        [DVec3::X, DVec3::Y, DVec3::Z]
+            .into_iter()
+            .any(|b| separated(b.cross(e)))
+    })
+}
+
+/// Whether the segment p-q meets the closed box [lo, hi].
+pub fn segment_box_overlap(p: DVec3, q: DVec3, lo: DVec3, hi: DVec3) -> bool {
+    clip_segment(p, q - p, lo, hi).is_some()
+}
+
+/// The parameter range [t0, t1] within [0, 1] where `origin + t direction` lies in the closed
+/// box [lo, hi] (slab clipping); `None` if it misses the box.
+pub fn clip_segment(origin: DVec3, direction: DVec3, lo: DVec3, hi: DVec3) -> Option<(f64, f64)> {
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for i in 0..3 {
+        if direction[i] == 0.0 {
+            if origin[i] < lo[i] || origin[i] > hi[i] {
+                return None;
+            }
+        } else {
+            let a = (lo[i] - origin[i]) / direction[i];
+            let b = (hi[i] - origin[i]) / direction[i];
+            t0 = t0.max(a.min(b));
+            t1 = t1.min(a.max(b));
+            if t0 > t1 {
+                return None;
+            }
+        }
+    }
+    Some((t0, t1))
+}
+
+fn point_segment_distance_squared(x: DVec3, p: DVec3, q: DVec3) -> f64 {
+    let d = q - p;
+    let t = ((x - p).dot(d) / d.length_squared()).clamp(0.0, 1.0);
+    x.distance_squared(p + t * d)
+}
+
+/// Squared distance from `x` to the closest point of the triangle (Ericson, Real-Time
+/// Collision Detection, 5.1.5: Voronoi regions of the vertices, edges and face).
+fn point_triangle_distance_squared(x: DVec3, tri: &[DVec3; 3]) -> f64 {
+    let [a, b, c] = *tri;
+    let (ab, ac, ap) = (b - a, c - a, x - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return x.distance_squared(a);
+    }
+    let bp = x - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return x.distance_squared(b);
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return x.distance_squared(a + d1 / (d1 - d3) * ab);
+    }
+    let cp = x - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return x.distance_squared(c);
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return x.distance_squared(a + d2 / (d2 - d6) * ac);
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0 {
+        return x.distance_squared(b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b));
+    }
+    let denominator = 1.0 / (va + vb + vc);
+    x.distance_squared(a + ab * (vb * denominator) + ac * (vc * denominator))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cell_keys_round_trip_and_sort_z_major() {
+        for cell in [
+            IVec3::ZERO,
+            IVec3::new(-5, 7, -1),
+            IVec3::splat(CELL_LIMIT - 1),
+            IVec3::splat(-CELL_LIMIT),
+        ] {
+            assert_eq!(cell_of_key(cell_key(cell).unwrap()), cell);
+        }
+        assert!(cell_key(IVec3::new(CELL_LIMIT, 0, 0)).is_none());
+        assert!(cell_key(IVec3::new(9, 9, 0)) < cell_key(IVec3::new(0, 0, 1)));
+    }
+
+    #[test]
+    fn point_triangle_distance_matches_dense_sampling() {
+        let tri = [
+            DVec3::new(0.1, 0.2, 0.0),
+            DVec3::new(1.3, -0.1, 0.4),
+            DVec3::new(0.5, 0.9, -0.3),
+        ];
+        for x in [
+            DVec3::new(0.5, 0.3, 1.0),
+            DVec3::new(-1.0, 0.0, 0.0),
+            DVec3::new(2.0, -1.0, 0.5),
+            DVec3::new(0.7, 2.0, 0.0),
+            DVec3::new(1.0, 0.5, -0.2),
+        ] {
+            let n = 400;
+            let mut best = f64::INFINITY;
+            for i in 0..=n {
+                for j in 0..=n - i {
+                    let (s, t) = (i as f64 / n as f64, j as f64 / n as f64);
+                    let p = tri[0] + s * (tri[1] - tri[0]) + t * (tri[2] - tri[0]);
+                    best = best.min(x.distance_squared(p));
+                }
+            }
+            let exact = point_triangle_distance_squared(x, &tri);
+            assert!(exact <= best + 1e-12 && best.sqrt() - exact.sqrt() < 5e-3);
+        }
+    }
+}

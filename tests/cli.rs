@@ -1,0 +1,119 @@
+//! The command line: a scene runs and writes its files; bad scenes and bad meshes are rejected
+//! with one message that names the problem and a non-zero exit status.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn polywall() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_polywall"))
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("polywall_cli_{name}_{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+const SMALL: &str = r#"
+[simulation]
+particle_radius = 0.01
+duration = 0.05
+frame_rate = 40
+[[fluid_block]]
+min = [0.0, 0.0, 0.0]
+max = [0.1, 0.1, 0.1]
+[[wall]]
+box = { min = [0.0, 0.0, 0.0], max = [0.2, 0.1, 0.2] }
+"#;
+
+fn run_scene(dir: &Path, scene: &str) -> (bool, String) {
+    let path = dir.join("scene.toml");
+    std::fs::write(&path, scene).unwrap();
+    let out = polywall()
+        .args(["run", path.to_str().unwrap(), "--quiet", "--out"])
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn runs_a_scene_and_writes_frames_and_summary() {
+    let dir = temp_dir("ok");
+    let (ok, err) = run_scene(&dir, SMALL);
+    assert!(ok, "{err}");
+    // frames at t = 0, 0.025, 0.05
+    for f in 0..3 {
+        let frame =
+            polywall::io::read_frame(&dir.join(format!("out/frames/frame_{f:05}.ply"))).unwrap();
+        assert_eq!(frame.particles.len(), 125);
+    }
+    assert!(!dir.join("out/frames/frame_00003.ply").exists());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/summary.json")).unwrap())
+            .unwrap();
+    for key in [
+        "particles",
+        "steps",
+        "simulated_time",
+        "wall_seconds",
+        "particle_steps_per_second",
+        "max_density_error",
+        "mean_density_error",
+        "particles_inside_walls",
+    ] {
+        assert!(summary.get(key).is_some(), "summary lacks {key}");
+    }
+    assert_eq!(summary["particles"], 125);
+    assert_eq!(summary["particles_inside_walls"], 0);
+    assert!((summary["simulated_time"].as_f64().unwrap() - 0.05).abs() < 1e-6);
+}
+
+#[test]
+fn rejects_an_unknown_key_naming_it() {
+    let dir = temp_dir("key");
+    let (ok, err) = run_scene(&dir, &SMALL.replace("frame_rate", "frame_rat"));
+    assert!(!ok);
+    assert!(
+        err.contains("frame_rat") && err.contains("scene.toml"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+}
+
+#[test]
+fn rejects_a_wrong_type_and_a_nan() {
+    let dir = temp_dir("type");
+    let (ok, err) = run_scene(
+        &dir,
+        &SMALL.replace("duration = 0.05", "duration = \"long\""),
+    );
+    assert!(!ok && err.contains("line 4"), "{err}");
+    let (ok, err) = run_scene(
+        &dir,
+        &SMALL.replace("particle_radius = 0.01", "particle_radius = nan"),
+    );
+    assert!(!ok && err.contains("particle_radius"), "{err}");
+}
+
+#[test]
+fn rejects_a_missing_and_a_non_manifold_mesh() {
+    let dir = temp_dir("mesh");
+    let scene = format!("{SMALL}\n[[wall]]\nmesh = \"fin.obj\"\n");
+    let (ok, err) = run_scene(&dir, &scene);
+    assert!(!ok && err.contains("fin.obj"), "{err}");
+    // three triangles share the edge (1, 2)
+    std::fs::write(
+        dir.join("fin.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n",
+    )
+    .unwrap();
+    let (ok, err) = run_scene(&dir, &scene);
+    assert!(
+        !ok && err.contains("fin.obj") && err.contains("non-manifold"),
+        "{err}"
+    );
+}

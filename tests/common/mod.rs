@@ -1,0 +1,58 @@
+//! Helpers shared by the simulation tests: build a scene from TOML text, step it, and judge
+//! particles against the original meshes with tests written here (independent of the solver).
+#![allow(dead_code)] // each test binary uses a different subset
+
+use std::path::{Path, PathBuf};
+
+use glam::{DVec3, Vec3A};
+use polywall::scene::Scene;
+use polywall::setup::Simulation;
+
+/// A scene from TOML text whose relative paths resolve against `base`.
+pub fn simulation(toml: &str, base: &Path) -> Simulation {
+    let mut scene = Scene::from_toml(toml).expect("scene parses");
+    scene.validate().expect("scene is valid");
+    scene.base_dir = base.to_path_buf();
+    Simulation::from_scene(&scene).expect("scene builds")
+}
+
+pub fn examples_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples")
+}
+
+/// Steps until `t_end`, calling `check(sim, old_positions_by_id)` after every step.
+pub fn run_until(sim: &mut Simulation, t_end: f64, mut check: impl FnMut(&Simulation, &[Vec3A])) {
+    let mut old = positions_by_id(sim);
+    while sim.solver.time < t_end {
+        sim.step((t_end - sim.solver.time) as f32);
+        check(sim, &old);
+        old = positions_by_id(sim);
+    }
+}
+
+/// Positions indexed by particle id (the solver reorders particles every step).
+pub fn positions_by_id(sim: &Simulation) -> Vec<Vec3A> {
+    let p = &sim.solver.particles;
+    let n = p.id.iter().copied().max().map_or(0, |m| m as usize + 1);
+    let mut out = vec![Vec3A::splat(f32::NAN); n];
+    for (i, &id) in p.id.iter().enumerate() {
+        out[id as usize] = p.pos[i];
+    }
+    out
+}
+
+/// Independent segment-triangle test (plane crossing + barycentric inside test), used to check
+/// that no particle passed through a shell during a step.
+pub fn segment_crosses_triangle(a: DVec3, b: DVec3, tri: [DVec3; 3]) -> bool {
+    let n = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
+    let (da, db) = ((a - tri[0]).dot(n), (b - tri[0]).dot(n));
+    if da * db > 0.0 || da == db {
+        return false; // both on one side
+    }
+    let x = a + (b - a) * (da / (da - db));
+    // x inside the triangle: same orientation of the three sub-triangles
+    (0..3).all(|k| {
+        let (p, q) = (tri[k], tri[(k + 1) % 3]);
+        (q - p).cross(x - p).dot(n) >= 0.0
+    })
+}

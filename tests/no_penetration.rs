@@ -1,0 +1,173 @@
+//! No particle ever ends up inside a wall (SPEC sec. 8), judged by tests independent of the
+//! solver: the winding number of the original mesh for solids and containers, and a segment test
+//! of each step's motion against the original triangles for shells.
+
+mod common;
+
+use common::{examples_dir, run_until, segment_crosses_triangle, simulation};
+use glam::DVec3;
+use polywall::setup::Simulation;
+use polywall::wall::WallKind;
+
+/// Runs `sim` to `t_end`, checking after every step that no particle is inside a solid or
+/// container and that no particle's motion crossed a shell triangle. Returns (checks, crossings).
+fn check_no_penetration(sim: &mut Simulation, t_end: f64) -> (usize, usize) {
+    let mut inside_max = 0;
+    let mut crossings = 0;
+    let mut checks = 0;
+    run_until(sim, t_end, |sim, old| {
+        let p = &sim.solver.particles;
+        for (i, &x) in p.pos.iter().enumerate() {
+            let prev = old.get(p.id[i] as usize).copied().unwrap_or(x);
+            for w in &sim.walls {
+                match w.kind {
+                    WallKind::Shell => {
+                        if prev.is_nan() {
+                            continue; // emitted this step
+                        }
+                        let (a, b) = (prev.as_dvec3(), x.as_dvec3());
+                        let m = &w.mesh;
+                        crossings += m
+                            .triangles
+                            .iter()
+                            .filter(|t| {
+                                let tri = t.map(|k| m.vertices[k as usize]);
+                                segment_crosses_triangle(a, b, tri)
+                            })
+                            .count();
+                    }
+                    _ => {
+                        if w.contains(x) {
+                            inside_max += 1;
+                        }
+                    }
+                }
+            }
+        }
+        checks += 1;
+    });
+    println!(
+        "{checks} steps checked, {inside_max} particle-steps inside, {crossings} shell crossings"
+    );
+    (inside_max, crossings)
+}
+
+#[test]
+fn dam_break_stays_in_its_box() {
+    let mut sim = simulation(
+        r#"
+        [simulation]
+        particle_radius = 0.01
+        [[fluid_block]]
+        min = [0.0, 0.0, 0.0]
+        max = [0.16, 0.16, 0.32]
+        [[wall]]
+        box = { min = [0.0, 0.0, 0.0], max = [0.48, 0.16, 0.4] }
+        "#,
+        std::path::Path::new("."),
+    );
+    assert_eq!(check_no_penetration(&mut sim, 0.6), (0, 0));
+}
+
+/// A closed cube mesh written here, so the test does not depend on a loader of ours beyond OBJ.
+fn cube_obj(dir: &std::path::Path, lo: DVec3, hi: DVec3) -> std::path::PathBuf {
+    let mut s = String::new();
+    for k in 0..8 {
+        let p = DVec3::new(
+            if k & 1 == 0 { lo.x } else { hi.x },
+            if k & 2 == 0 { lo.y } else { hi.y },
+            if k & 4 == 0 { lo.z } else { hi.z },
+        );
+        s += &format!("v {} {} {}\n", p.x, p.y, p.z);
+    }
+    // outward, counter-clockwise seen from outside (vertices numbered 1..8)
+    for f in [
+        [1, 3, 4, 2],
+        [5, 6, 8, 7],
+        [1, 2, 6, 5],
+        [3, 7, 8, 4],
+        [1, 5, 7, 3],
+        [2, 4, 8, 6],
+    ] {
+        s += &format!("f {} {} {} {}\n", f[0], f[1], f[2], f[3]);
+    }
+    let path = dir.join("cube.obj");
+    std::fs::write(&path, s).unwrap();
+    path
+}
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("polywall_{name}_{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn fast_jet_onto_a_solid_cube_does_not_enter_it() {
+    let dir = temp_dir("cube");
+    cube_obj(
+        &dir,
+        DVec3::new(-0.05, -0.05, 0.0),
+        DVec3::new(0.05, 0.05, 0.1),
+    );
+    let mut sim = simulation(
+        r#"
+        [simulation]
+        particle_radius = 0.005
+        [[emitter]]
+        position = [0.0, 0.0, 0.2]
+        direction = [0.0, 0.0, -1.0]
+        radius = 0.02
+        speed = 3.0
+        end = 0.15
+        [[fluid_block]]
+        min = [-0.02, -0.02, 0.25]
+        max = [0.02, 0.02, 0.27]
+        velocity = [0.0, 0.0, -3.0]
+        [[wall]]
+        mesh = "cube.obj"
+        [[wall]]
+        box = { min = [-0.2, -0.2, -0.05], max = [0.2, 0.2, 0.35] }
+        "#,
+        &dir,
+    );
+    assert_eq!(sim.walls[0].kind, WallKind::Solid);
+    assert_eq!(check_no_penetration(&mut sim, 0.3), (0, 0));
+}
+
+#[test]
+fn fast_jet_onto_a_thin_shell_does_not_pass_through() {
+    let dir = temp_dir("shell");
+    // a square plate of 8 triangles around a centre vertex, tilted, open (so a shell)
+    let obj = "v -0.1 -0.1 0.0\nv 0.0 -0.1 0.01\nv 0.1 -0.1 0.0\nv -0.1 0.0 0.01\nv 0.0 0.0 0.03\n\
+               v 0.1 0.0 0.01\nv -0.1 0.1 0.0\nv 0.0 0.1 0.01\nv 0.1 0.1 0.0\n\
+               f 1 2 5\nf 1 5 4\nf 2 3 6\nf 2 6 5\nf 4 5 8\nf 4 8 7\nf 5 6 9\nf 5 9 8\n";
+    std::fs::write(dir.join("plate.obj"), obj).unwrap();
+    let mut sim = simulation(
+        r#"
+        [simulation]
+        particle_radius = 0.004
+        [[emitter]]
+        position = [0.01, 0.0, 0.12]
+        direction = [0.0, 0.0, -1.0]
+        radius = 0.015
+        speed = 3.0
+        end = 0.12
+        [[wall]]
+        mesh = "plate.obj"
+        [[wall]]
+        box = { min = [-0.2, -0.2, -0.1], max = [0.2, 0.2, 0.2] }
+        "#,
+        &dir,
+    );
+    assert_eq!(sim.walls[0].kind, WallKind::Shell);
+    assert_eq!(check_no_penetration(&mut sim, 0.25), (0, 0));
+}
+
+#[test]
+fn mountain_example_keeps_water_on_its_side() {
+    let dir = examples_dir().join("mountain");
+    let text = std::fs::read_to_string(dir.join("scene.toml")).unwrap();
+    let mut sim = simulation(&text, &dir);
+    assert_eq!(check_no_penetration(&mut sim, 0.4), (0, 0));
+}
