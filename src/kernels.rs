@@ -31,6 +31,19 @@ impl Poly6 {
     }
 }
 
+impl Poly6 {
+    /// |grad W| / r as a function of r^2: grad W(r_vec) = -grad_over_r(r^2) r_vec. Used by the
+    /// energy-consistent pressure force, which must differentiate the density's own kernel.
+    #[inline(always)]
+    pub fn grad_over_r(&self, r2: f32) -> f32 {
+        if r2 >= self.h2 {
+            return 0.0;
+        }
+        let x = self.h2 - r2;
+        6.0 * self.norm * x * x
+    }
+}
+
 /// Gradient of the spiky kernel, used for pressure: grad W = -45 / (pi h^6) (h - r)^2 r_hat.
 #[derive(Clone, Copy, Debug)]
 pub struct SpikyGrad {
@@ -171,6 +184,20 @@ mod tests {
             let lap = d2 + 2.0 * d1 / r;
             let ours = k.lap(r as f32) as f64;
             assert!((lap - ours).abs() < 1e-3 * ours, "r = {r}: {lap} vs {ours}");
+        }
+    }
+
+    #[test]
+    fn poly6_gradient_is_the_derivative_of_poly6() {
+        let k = Poly6::new(0.08);
+        for r in [0.005f32, 0.02, 0.05, 0.075] {
+            let e = 1e-4;
+            let dw = (k.w_r2((r + e) * (r + e)) - k.w_r2((r - e) * (r - e))) / (2.0 * e);
+            let ours = -k.grad_over_r(r * r) * r;
+            assert!(
+                (dw - ours).abs() < 2e-3 * ours.abs(),
+                "r = {r}: {dw} vs {ours}"
+            );
         }
     }
 

@@ -83,6 +83,18 @@ pub struct Fluid {
     pub density: f64,
     pub viscosity: f64,
     pub speed_of_sound: Auto,
+    /// Monaghan's artificial viscosity alpha; damps particle-scale noise of weakly
+    /// compressible SPH.
+    pub artificial_viscosity: f64,
+    pub pressure_terms: PressureTermsSpec,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum PressureTermsSpec {
+    #[default]
+    Consistent,
+    Spec,
 }
 
 impl Default for Fluid {
@@ -91,6 +103,8 @@ impl Default for Fluid {
             density: 1000.0,
             viscosity: 0.01,
             speed_of_sound: Auto::Auto,
+            artificial_viscosity: 0.02,
+            pressure_terms: PressureTermsSpec::Consistent,
         }
     }
 }
@@ -290,6 +304,10 @@ impl Scene {
         }
         positive("fluid.density", self.fluid.density)?;
         non_negative("fluid.viscosity", self.fluid.viscosity)?;
+        non_negative(
+            "fluid.artificial_viscosity",
+            self.fluid.artificial_viscosity,
+        )?;
         if let Auto::Value(c) = self.fluid.speed_of_sound {
             positive("fluid.speed_of_sound", c)?;
         }

@@ -4,8 +4,8 @@
 use anyhow::{bail, Result};
 use glam::{DVec3, Vec3A};
 
-use crate::scene::{Auto, BoundarySpec, KindSpec, Scene, SlipSpec};
-use crate::solver::{Params, Particles, Slip, Solver, SolverWall};
+use crate::scene::{Auto, BoundarySpec, KindSpec, PressureTermsSpec, Scene, SlipSpec};
+use crate::solver::{Params, Particles, PressureTerms, Slip, Solver, SolverWall};
 use crate::wall::{DiscreteBoundary, TriMesh, WallKind};
 
 /// A wall as loaded: the world-space mesh (as written in the scene, before any inversion) and
@@ -237,6 +237,11 @@ impl Simulation {
                 Auto::Value(dt) => Some(dt as f32),
             },
             wall_gap: wall_gap as f32,
+            artificial_viscosity: scene.fluid.artificial_viscosity as f32,
+            pressure_terms: match scene.fluid.pressure_terms {
+                PressureTermsSpec::Consistent => PressureTerms::Consistent,
+                PressureTermsSpec::Spec => PressureTerms::Spec,
+            },
         };
         Ok(Simulation {
             solver: Solver::new(params, particles, solver_walls),

@@ -22,6 +22,19 @@ pub enum Slip {
     FreeSlip,
 }
 
+/// Which pair of pressure terms the solver uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PressureTerms {
+    /// The gradient of the internal energy the density implies: fluid pairs
+    /// -m (p_i/rho_i^2 + p_j/rho_j^2) grad W_poly6, wall -(p_i/rho_i^2) dF_rho/dd n. Conserves
+    /// energy (up to time stepping) with the poly6 density and the wall weight F_rho.
+    Consistent,
+    /// SPEC sec. 2-3 as written: Müller's spiky-gradient pair force and the mirror wall force
+    /// p_i F_p(alpha) n. Not the gradient of any energy: next to walls it pumps energy in (a
+    /// closed, fluid-filled box heats up even without gravity). Kept for comparison.
+    Spec,
+}
+
 /// Physical and numerical constants of one simulation.
 #[derive(Clone, Debug)]
 pub struct Params {
@@ -41,6 +54,9 @@ pub struct Params {
     pub fixed_dt: Option<f32>,
     /// Minimum distance to a wall plane that the guard restores (SPEC sec. 8).
     pub wall_gap: f32,
+    /// Monaghan's artificial viscosity alpha (0 = off).
+    pub artificial_viscosity: f32,
+    pub pressure_terms: PressureTerms,
 }
 
 impl Params {
@@ -267,7 +283,12 @@ impl Solver {
 
     fn compute_accelerations(&mut self) {
         let (k, prm) = (&self.kernels, &self.params);
-        let (mass, mu, h, g) = (prm.mass, prm.mu, prm.h, prm.gravity);
+        let (mass, mu, h, g, rho0) = (prm.mass, prm.mu, prm.h, prm.gravity, prm.rho0);
+        let (consistent, av, c) = (
+            prm.pressure_terms == PressureTerms::Consistent,
+            prm.artificial_viscosity,
+            prm.sound_speed,
+        );
         let h2 = h * h;
         let Particles {
             pos,
@@ -285,9 +306,10 @@ impl Solver {
             .enumerate()
             .with_min_len(256)
             .for_each(|(i, acc)| {
-                let (xi, vi, pi) = (pos[i], vel[i], pr[i]);
-                let mut f_p = Vec3A::ZERO;
-                let mut f_v = Vec3A::ZERO;
+                let (xi, vi, pi, rho_i) = (pos[i], vel[i], pr[i], rho[i]);
+                let pi_over_rho2 = pi / (rho_i * rho_i);
+                // accumulated as accelerations
+                let mut a = Vec3A::ZERO;
                 grid.for_each_neighbour_range(xi, |s, e| {
                     for j in s..e {
                         let rij = xi - pos[j];
@@ -296,29 +318,47 @@ impl Solver {
                             continue;
                         }
                         let r = r2.sqrt().max(1e-9);
-                        let inv_rho_j = mass / rho[j];
-                        // eq. 6: -sum m (p_i + p_j) / (2 rho_j) grad W, grad W = -|grad W| r_hat
-                        f_p += rij * (0.5 * (pi + pr[j]) * inv_rho_j * k.spiky.magnitude(r) / r);
-                        // eq. 7: mu sum m (v_j - v_i) / rho_j lap W
-                        f_v += (vel[j] - vi) * (inv_rho_j * k.visc.lap(r));
+                        let vij = vi - vel[j];
+                        if consistent {
+                            // -m (p_i/rho_i^2 + p_j/rho_j^2) grad W, grad W = -g(r) r_vec
+                            let pj = pr[j] / (rho[j] * rho[j]);
+                            a += rij * (mass * (pi_over_rho2 + pj) * k.poly6.grad_over_r(r2));
+                        } else {
+                            // eq. 6: -sum m (p_i + p_j) / (2 rho_j) grad W_spiky, divided by rho_i
+                            let w = 0.5 * (pi + pr[j]) * mass / (rho[j] * rho_i);
+                            a += rij * (w * k.spiky.magnitude(r) / r);
+                        }
+                        // eq. 7: mu sum m (v_j - v_i) / rho_j lap W, divided by rho_i
+                        a -= vij * (mu * mass / (rho[j] * rho_i) * k.visc.lap(r));
+                        // Monaghan's artificial viscosity on approaching pairs only
+                        let approach = vij.dot(rij);
+                        if av > 0.0 && approach < 0.0 {
+                            let mu_ij = h * approach / (r2 + 0.01 * h2);
+                            let pi_ij = -av * c * mu_ij / (0.5 * (rho_i + rho[j]));
+                            a += rij * (mass * pi_ij * k.spiky.magnitude(r) / r);
+                        }
                     }
                 });
-                let mut f = f_p + f_v * mu;
                 for (wall, ws) in walls.iter().zip(samples) {
                     let d = ws.d[i];
                     if d >= h {
                         continue;
                     }
                     let (alpha, n) = (d / h, ws.normal[i]);
-                    f += n * (pi * weights::pressure(alpha, h));
+                    let push = if consistent {
+                        -pi_over_rho2 * weights::density_slope(alpha, rho0) / h
+                    } else {
+                        pi * weights::pressure(alpha, h) / rho_i
+                    };
+                    a += n * push;
                     let rel = -vi; // static wall: v_wall = 0
                     let rel = match wall.slip {
                         Slip::NoSlip => rel,
                         Slip::FreeSlip => n * rel.dot(n),
                     };
-                    f += rel * weights::viscosity(alpha, mu, h); // eq. 11-13
+                    a += rel * (weights::viscosity(alpha, mu, h) / rho_i); // eq. 11-13
                 }
-                *acc = f / rho[i] + g;
+                *acc = a + g;
             });
     }
 
@@ -393,17 +433,35 @@ impl Solver {
                             }
                             hits.0 += 1;
                         }
+                        // The plane is exact on faces only; near edges and vertices keep the
+                        // same gap from the mesh itself, or a particle could settle where the
+                        // next voxel's plane puts it deep inside the wall's density well.
+                        for _ in 0..2 {
+                            let Some((dist, away)) = wall.boundary.surface_near(*x, gap) else {
+                                break;
+                            };
+                            *x += away * (gap - dist);
+                            let vn = v.dot(away);
+                            if vn < 0.0 {
+                                *v -= away * vn;
+                            }
+                            hits.0 += 1;
+                        }
                     } else if (*x - old[i]).length_squared() < h * h {
                         // No voxel within h + a at the start: the mesh is more than h away.
                         continue;
                     }
                     if let Some(c) = wall.boundary.first_crossing(old[i], *x) {
-                        // Stop short of the hit, on the segment from a point known to be
-                        // outside; if rounding still lands on or past a triangle, stay put.
-                        *x = old[i] + (*x - old[i]) * (c.t * 0.999);
-                        if wall.boundary.first_crossing(old[i], *x).is_some() {
-                            *x = old[i];
-                        }
+                        // Stop at the hit, lifted off the surface by a hair so that rounding
+                        // cannot creep onto it; if that still enters the wall (a concave
+                        // corner), stop short on the segment, or stay where it was (outside).
+                        let seg = *x - old[i];
+                        let lifted = old[i] + seg * c.t + c.normal * (1e-4 * gap);
+                        let short = old[i] + seg * (c.t * 0.999);
+                        *x = [lifted, short]
+                            .into_iter()
+                            .find(|&y| wall.boundary.first_crossing(old[i], y).is_none())
+                            .unwrap_or(old[i]);
                         let vn = v.dot(c.normal);
                         if vn < 0.0 {
                             *v -= c.normal * vn;

@@ -885,7 +885,12 @@ fn nearest_voxel_lookup_agrees_with_brute_force() {
 /// A segment-triangle hit decided by signed volumes, with a margin: `Some(Ok(t))` a clear hit,
 /// `Some(Err(()))` too close to an edge, a vertex or the segment's ends to call, `None` a
 /// clear miss.
-fn brute_force_hit(a: DVec3, b: DVec3, tri: &[DVec3; 3]) -> Option<Result<f64, ()>> {
+fn brute_force_hit(
+    a: DVec3,
+    b: DVec3,
+    tri: &[DVec3; 3],
+    two_sided: bool,
+) -> Option<Result<f64, ()>> {
     let volume = |p: DVec3, q: DVec3, r: DVec3, s: DVec3| (q - p).cross(r - p).dot(s - p);
     let scale = |p: DVec3, q: DVec3, r: DVec3, s: DVec3| {
         (q - p).length() * (r - p).length() * (s - p).length()
@@ -905,7 +910,8 @@ fn brute_force_hit(a: DVec3, b: DVec3, tri: &[DVec3; 3]) -> Option<Result<f64, (
     let ends_clear = va.abs() > eps * sa && vb.abs() > eps * sb;
     let sides_clear = sides.iter().all(|&s| clear(s));
     if ends_clear && sides_clear {
-        (ends_apart && through).then(|| Ok(va / (va - vb)))
+        // one-sided walls are entered only from the front (the side the normal points to)
+        (ends_apart && through && (two_sided || va > 0.0)).then(|| Ok(va / (va - vb)))
     } else if (ends_clear && !ends_apart) || (sides_clear && !through) {
         None
     } else {
@@ -918,6 +924,7 @@ fn first_crossing_agrees_with_brute_force_over_all_triangles() {
     let mut rng = StdRng::seed_from_u64(51);
     for (name, boundary) in test_boundaries() {
         let mesh = boundary.mesh();
+        let two_sided = boundary.kind() == WallKind::Shell;
         let (lo, hi) = mesh.bounds();
         let diagonal = (hi - lo).length();
         let (mut hits, mut misses, mut skipped) = (0, 0, 0);
@@ -960,7 +967,7 @@ fn first_crossing_agrees_with_brute_force_over_all_triangles() {
             let mut first: Option<(f64, u32)> = None;
             let mut unclear = Vec::new();
             for t in 0..mesh.triangles.len() as u32 {
-                match brute_force_hit(a64, b64, &mesh.corners(t)) {
+                match brute_force_hit(a64, b64, &mesh.corners(t), two_sided) {
                     Some(Ok(s)) if first.is_none_or(|(f, _)| s < f) => first = Some((s, t)),
                     Some(Err(())) => unclear.push(t),
                     _ => {}
@@ -981,7 +988,7 @@ fn first_crossing_agrees_with_brute_force_over_all_triangles() {
                 Some((t, triangle)) => {
                     let close_second = (0..mesh.triangles.len() as u32).any(|u| {
                         u != triangle
-                            && matches!(brute_force_hit(a64, b64, &mesh.corners(u)),
+                            && matches!(brute_force_hit(a64, b64, &mesh.corners(u), two_sided),
                                 Some(Ok(s)) if (s - t).abs() < 1e-5)
                     });
                     if close_second {
@@ -1008,9 +1015,10 @@ fn first_crossing_agrees_with_brute_force_over_all_triangles() {
                 }
             }
         }
-        // Only the lattice-aligned box has many: its faces lie in lattice planes.
+        // Enough of both outcomes to mean something (one-sided walls are hit only from the
+        // front). Only the lattice-aligned box skips many: its faces lie in lattice planes.
         assert!(
-            hits > 1200 && misses > 1000 && skipped < 400,
+            hits > 800 && misses > 1000 && skipped < 400,
             "{name}: {hits} {misses} {skipped}"
         );
     }

@@ -12,7 +12,8 @@ use rustc_hash::{FxHashMap, FxHashSet};
 use super::mesh::{MeshError, TriMesh};
 use super::topology::Topology;
 use super::voxelizer::{
-    cell_key, cell_of_key, clip_segment, voxelize, Grid, Voxel, Voxelization, CELL_LIMIT,
+    cell_key, cell_of_key, clip_segment, closest_point_on_triangle, voxelize, Grid, Voxel,
+    Voxelization, CELL_LIMIT,
 };
 use super::{Crossing, WallKind, WallSample};
 
@@ -156,10 +157,44 @@ impl DiscreteBoundary {
         self.candidates.nearest(&self.voxelization.voxels, p)
     }
 
-    /// First point where the segment `a -> b` crosses a triangle of the mesh (closed triangles,
-    /// Moller-Trumbore in f64; a segment lying in a triangle's plane does not cross it).
-    /// `normal` is the triangle's unit normal turned towards `a`; equal `t` go to the lowest
-    /// triangle index. Walks the cells the segment passes through: every cell a triangle
+    /// The original mesh's surface near `p`: its distance and the unit direction from the
+    /// closest surface point towards `p`, when that distance is below `max_dist`. `max_dist`
+    /// must not exceed the voxel size: then every triangle that close overlaps one of the
+    /// (at most 8) cells the ball of radius `max_dist` around `p` touches, and those are voxels.
+    pub fn surface_near(&self, p: Vec3A, max_dist: f32) -> Option<(f32, Vec3A)> {
+        debug_assert!(max_dist as f64 <= self.grid.cell_size);
+        let x = p.as_dvec3();
+        let r = max_dist as f64;
+        let (lo, hi) = (self.grid.cell_of(x - r), self.grid.cell_of(x + r));
+        let mut best: Option<(f64, DVec3)> = None;
+        for z in lo.z..=hi.z {
+            for y in lo.y..=hi.y {
+                for cx in lo.x..=hi.x {
+                    let voxel =
+                        cell_key(IVec3::new(cx, y, z)).and_then(|k| self.voxel_of_cell.get(&k));
+                    for &t in voxel.map_or(&[][..], |&v| self.voxel_triangles(v)) {
+                        let q = closest_point_on_triangle(x, &self.mesh.corners(t));
+                        let d2 = x.distance_squared(q);
+                        if best.is_none_or(|(b, _)| d2 < b) {
+                            best = Some((d2, q));
+                        }
+                    }
+                }
+            }
+        }
+        let (d2, q) = best?;
+        let dist = d2.sqrt();
+        (dist < r && dist > 0.0).then(|| (dist as f32, ((x - q) / dist).as_vec3a()))
+    }
+
+    /// First point where the segment `a -> b` passes through a triangle of the mesh into the
+    /// wall: from the triangle's front (the fluid side its normal points to, or its plane) to
+    /// strictly behind it; for a shell, from either side (strictly off the plane) to the other
+    /// side or onto the triangle. A segment that starts on the surface and leaves it is no
+    /// crossing, so a particle stopped on a wall can move away again. Triangles are closed,
+    /// with a relative tolerance so that a hit on an edge shared by two triangles is never lost
+    /// to rounding. `normal` is the triangle's unit normal turned towards `a`; equal `t` go to
+    /// the lowest triangle index. Walks the cells the segment passes through: every cell a triangle
     /// touches is a voxel listing it.
     pub fn first_crossing(&self, a: Vec3A, b: Vec3A) -> Option<Crossing> {
         let (a, b) = (a.as_dvec3(), b.as_dvec3());
@@ -170,13 +205,15 @@ impl DiscreteBoundary {
         let (lo, hi) = self.voxel_bounds;
         let (t_start, t_end) = clip_segment(a, direction, lo, hi)?;
         let mut best: Option<(f64, u32)> = None;
+        let two_sided = self.kind == WallKind::Shell;
         walk_cells(self.grid, a, direction, t_start, t_end, |cell, t_enter| {
             if best.is_some_and(|(t, _)| t < t_enter) {
                 return ControlFlow::Break(());
             }
             let voxel = cell_key(cell).and_then(|key| self.voxel_of_cell.get(&key));
             for &triangle in voxel.map_or(&[][..], |&v| self.voxel_triangles(v)) {
-                let Some(t) = segment_triangle(a, direction, &self.mesh.corners(triangle)) else {
+                let corners = self.mesh.corners(triangle);
+                let Some(t) = segment_enters_triangle(a, direction, &corners, two_sided) else {
                     continue;
                 };
                 if best.is_none_or(|(bt, btri)| t < bt || (t == bt && triangle < btri)) {
@@ -502,26 +539,33 @@ fn walk_cells(
     }
 }
 
-/// Parameter t in [0, 1] where `origin + t direction` meets the closed triangle
-/// (Moller & Trumbore 1997); `None` if it misses or is parallel to the triangle's plane.
-fn segment_triangle(origin: DVec3, direction: DVec3, tri: &[DVec3; 3]) -> Option<f64> {
-    let (e1, e2) = (tri[1] - tri[0], tri[2] - tri[0]);
-    let p = direction.cross(e2);
-    let det = e1.dot(p);
-    if det == 0.0 {
+/// Parameter t in [0, 1] where `origin + t direction` enters the wall through the closed
+/// triangle (see [`DiscreteBoundary::first_crossing`] for which side changes count).
+fn segment_enters_triangle(
+    origin: DVec3,
+    direction: DVec3,
+    tri: &[DVec3; 3],
+    two_sided: bool,
+) -> Option<f64> {
+    let n = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
+    let da = (origin - tri[0]).dot(n);
+    let db = (origin + direction - tri[0]).dot(n);
+    let enters = if two_sided {
+        (da > 0.0 && db <= 0.0) || (da < 0.0 && db >= 0.0)
+    } else {
+        da >= 0.0 && db < 0.0
+    };
+    if !enters {
         return None;
     }
-    let inv = 1.0 / det;
-    let s = origin - tri[0];
-    let u = s.dot(p) * inv;
-    if !(0.0..=1.0).contains(&u) {
-        return None;
-    }
-    let q = s.cross(e1);
-    let v = direction.dot(q) * inv;
-    if v < 0.0 || u + v > 1.0 {
-        return None;
-    }
-    let t = e2.dot(q) * inv;
-    (0.0..=1.0).contains(&t).then_some(t)
+    let t = da / (da - db);
+    let x = origin + direction * t;
+    // Inside the closed triangle: the point is on the inner side of all three edges, up to a
+    // tolerance relative to the triangle's size (|n|^2 = (2 area)^2).
+    let tolerance = -1e-9 * n.length_squared();
+    let inside = (0..3).all(|k| {
+        let (p, q) = (tri[k], tri[(k + 1) % 3]);
+        (q - p).cross(x - p).dot(n) >= tolerance
+    });
+    inside.then_some(t)
 }

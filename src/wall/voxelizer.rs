@@ -319,39 +319,43 @@ fn point_segment_distance_squared(x: DVec3, p: DVec3, q: DVec3) -> f64 {
     x.distance_squared(p + t * d)
 }
 
-/// Squared distance from `x` to the closest point of the triangle (Ericson, Real-Time
-/// Collision Detection, 5.1.5: Voronoi regions of the vertices, edges and face).
-fn point_triangle_distance_squared(x: DVec3, tri: &[DVec3; 3]) -> f64 {
+/// Closest point of the triangle to `x` (Ericson, Real-Time Collision Detection, 5.1.5:
+/// Voronoi regions of the vertices, edges and face).
+pub fn closest_point_on_triangle(x: DVec3, tri: &[DVec3; 3]) -> DVec3 {
     let [a, b, c] = *tri;
     let (ab, ac, ap) = (b - a, c - a, x - a);
     let (d1, d2) = (ab.dot(ap), ac.dot(ap));
     if d1 <= 0.0 && d2 <= 0.0 {
-        return x.distance_squared(a);
+        return a;
     }
     let bp = x - b;
     let (d3, d4) = (ab.dot(bp), ac.dot(bp));
     if d3 >= 0.0 && d4 <= d3 {
-        return x.distance_squared(b);
+        return b;
     }
     let vc = d1 * d4 - d3 * d2;
     if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
-        return x.distance_squared(a + d1 / (d1 - d3) * ab);
+        return a + d1 / (d1 - d3) * ab;
     }
     let cp = x - c;
     let (d5, d6) = (ab.dot(cp), ac.dot(cp));
     if d6 >= 0.0 && d5 <= d6 {
-        return x.distance_squared(c);
+        return c;
     }
     let vb = d5 * d2 - d1 * d6;
     if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
-        return x.distance_squared(a + d2 / (d2 - d6) * ac);
+        return a + d2 / (d2 - d6) * ac;
     }
     let va = d3 * d6 - d5 * d4;
     if va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0 {
-        return x.distance_squared(b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b));
+        return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
     }
     let denominator = 1.0 / (va + vb + vc);
-    x.distance_squared(a + ab * (vb * denominator) + ac * (vc * denominator))
+    a + ab * (vb * denominator) + ac * (vc * denominator)
+}
+
+fn point_triangle_distance_squared(x: DVec3, tri: &[DVec3; 3]) -> f64 {
+    x.distance_squared(closest_point_on_triangle(x, tri))
 }
 
 #[cfg(test)]

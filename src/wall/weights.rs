@@ -21,6 +21,24 @@ pub fn density(alpha: f32, rho0: f32) -> f32 {
     rho0 / 256.0 * om.powi(5) * poly
 }
 
+/// dF_rho / d alpha: how the wall density changes as the particle moves along the normal.
+/// -dF_rho/dd = -(1/h) dF_rho/d alpha is rho0 times the poly6 integral over the plane itself,
+/// which the energy-consistent wall pressure force uses (see `solver`).
+#[inline]
+pub fn density_slope(alpha: f32, rho0: f32) -> f32 {
+    if alpha < 0.0 {
+        return density_slope(-alpha, rho0); // F(a) = rho0 - F(-a)
+    }
+    if alpha >= 1.0 {
+        return 0.0;
+    }
+    let a = alpha;
+    let om = 1.0 - a;
+    let poly = (((35.0 * a + 175.0) * a + 345.0) * a + 325.0) * a + 128.0;
+    let dpoly = ((140.0 * a + 525.0) * a + 690.0) * a + 325.0;
+    rho0 / 256.0 * om.powi(4) * (om * dpoly - 5.0 * poly)
+}
+
 /// Wall viscosity factor F_v(alpha) (eq. 13): the wall's viscous force density on the particle is
 /// (v_wall - v_i) F_v. F_v(0) = 15 mu / (2 h^2), half the full-space integral of mu lap W.
 #[inline]
@@ -132,6 +150,35 @@ mod tests {
             assert!(
                 (num - ours).abs() < 3e-3 * scale,
                 "alpha {alpha}: {num} vs {ours}"
+            );
+        }
+    }
+
+    /// The slope of the half-space integral is the integral over the bounding plane: check
+    /// -dF_rho/dd against a direct quadrature of rho0 W over the plane at distance d.
+    #[test]
+    fn density_slope_is_the_plane_integral_of_poly6() {
+        let (h, rho0) = (0.08f64, 1000.0);
+        let k = Kernels::new(h as f32);
+        for alpha in ALPHAS {
+            let d = alpha * h;
+            let n = 20_000;
+            let rho_max = (h * h - d * d).max(0.0).sqrt();
+            let dr = rho_max / n as f64;
+            let plane: f64 = (0..n)
+                .map(|i| {
+                    let s = (i as f64 + 0.5) * dr;
+                    2.0 * std::f64::consts::PI
+                        * s
+                        * k.poly6.w_r2((s * s + d * d) as f32) as f64
+                        * dr
+                })
+                .sum();
+            let ours = -(density_slope(alpha as f32, rho0 as f32) as f64) / h;
+            let want = rho0 * plane;
+            assert!(
+                (ours - want).abs() < 2e-3 * rho0 / h,
+                "alpha {alpha}: {ours} vs {want}"
             );
         }
     }
