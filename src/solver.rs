@@ -425,7 +425,8 @@ impl Solver {
                     if d_old.is_finite() {
                         let n = ws.normal[i];
                         let d = d_old + (*x - old[i]).dot(n);
-                        if d < gap {
+                        // (a hair of slack so particles resting at the gap are not re-pushed)
+                        if d < gap * 0.999 {
                             *x += n * (gap - d);
                             let vn = v.dot(n);
                             if vn < 0.0 {
@@ -437,7 +438,8 @@ impl Solver {
                         // same gap from the mesh itself, or a particle could settle where the
                         // next voxel's plane puts it deep inside the wall's density well.
                         for _ in 0..2 {
-                            let Some((dist, away)) = wall.boundary.surface_near(*x, gap) else {
+                            let Some((dist, away)) = wall.boundary.surface_near(*x, gap * 0.999)
+                            else {
                                 break;
                             };
                             *x += away * (gap - dist);

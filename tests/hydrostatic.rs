@@ -90,7 +90,7 @@ fn hydrostatic_tank_has_rest_density_next_to_walls() {
 /// The column is at rest and carries rho0 g H at the bottom (bulk pressure fitted linearly in
 /// depth and extrapolated to the floor, and the lowest layer itself).
 #[test]
-#[ignore = "fails: after 1.5 s the tank still sloshes (rms speed ~0.1 m/s) and the bottom pressure is 1.07-1.19 rho0 g H"]
+#[ignore = "fails: after 1.5 s the tank still sloshes; bulk pressure fit dp/dz -3909 Pa/m, p(0) 0.89 rho0 g H"]
 fn hydrostatic_tank_is_at_rest_with_hydrostatic_bottom_pressure() {
     let (sim, surface) = settled_tank();
     let p = &sim.solver.particles;
@@ -119,4 +119,85 @@ fn hydrostatic_tank_is_at_rest_with_hydrostatic_bottom_pressure() {
     let vref = (g * surface).sqrt();
     println!("rms speed {rms:.4} m/s = {:.4} sqrt(g H)", rms / vref);
     assert!(rms < 0.01 * vref, "residual rms speed {rms} m/s");
+}
+
+/// Interior particles of a fluid block start exactly at rest density (the mass is calibrated
+/// to the lattice), so a block at rest has no start-up pressure in its bulk.
+#[test]
+fn interior_lattice_particles_start_at_rest_density() {
+    let mut sim = simulation(
+        "[simulation]\nparticle_radius = 0.01\ngravity = [0.0, 0.0, 0.0]\n[[fluid_block]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.2, 0.2, 0.2]\n",
+        std::path::Path::new("."),
+    );
+    sim.step(1e-6);
+    let p = &sim.solver.particles;
+    let centre = Vec3A::splat(0.1);
+    let (mut n, rho0) = (0, sim.solver.params.rho0);
+    for (i, x) in p.pos.iter().enumerate() {
+        if (*x - centre).abs().max_element() < 0.04 {
+            assert!(
+                (p.rho[i] / rho0 - 1.0).abs() < 1e-4,
+                "rho {} at {x:?}",
+                p.rho[i]
+            );
+            n += 1;
+        }
+    }
+    assert!(n >= 27);
+}
+
+/// A closed box completely filled with fluid, without gravity: nothing drives it, so its
+/// kinetic energy can never exceed the elastic energy the start-up lattice stores (the Tait
+/// internal energy m int p / rho^2 d rho of each particle after the first step). SPEC's
+/// pressure terms break this by orders of magnitude; the energy-consistent terms keep it.
+#[test]
+fn closed_full_box_without_gravity_gains_no_energy() {
+    let scene = |terms: &str| {
+        format!(
+            "[simulation]\nparticle_radius = 0.01\ngravity = [0.0, 0.0, 0.0]\n[fluid]\nviscosity = 0.05\nspeed_of_sound = 20\npressure_terms = \"{terms}\"\n\
+             [[fluid_block]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.2, 0.2, 0.2]\n[[wall]]\nbox = {{ min = [0.0, 0.0, 0.0], max = [0.2, 0.2, 0.2] }}\n"
+        )
+    };
+    let run = |terms: &str| {
+        let mut sim = simulation(&scene(terms), std::path::Path::new("."));
+        let prm = sim.solver.params.clone();
+        let kinetic = |sim: &Simulation| {
+            let m = prm.mass as f64;
+            sim.solver
+                .particles
+                .vel
+                .iter()
+                .map(|v| 0.5 * m * v.length_squared() as f64)
+                .sum::<f64>()
+        };
+        sim.step(1.0);
+        // Tait: u(rho) = B (rho^6 / (6 rho0^7) + 1 / rho) - B (1/(6 rho0) + 1/rho0), for rho > rho0
+        let (b, rho0) = (prm.tait_b() as f64, prm.rho0 as f64);
+        let u = |rho: f64| {
+            b * (rho.powi(6) / (6.0 * rho0.powi(7)) + 1.0 / rho) - b * 7.0 / (6.0 * rho0)
+        };
+        let elastic: f64 = sim
+            .solver
+            .particles
+            .rho
+            .iter()
+            .map(|&r| prm.mass as f64 * u((r as f64).max(rho0)))
+            .sum();
+        let start = kinetic(&sim) + elastic;
+        for _ in 0..300 {
+            sim.step(1.0);
+        }
+        (start, kinetic(&sim))
+    };
+    let (budget, consistent) = run("consistent");
+    let (_, spec) = run("spec");
+    println!("energy at start {budget:.3e} J; kinetic after 300 steps: consistent {consistent:.3e} J, spec {spec:.3e} J");
+    assert!(
+        consistent <= budget,
+        "consistent terms gained energy: {consistent} > {budget} J"
+    );
+    assert!(
+        spec > budget,
+        "SPEC terms are expected to gain energy here (so this test can fail)"
+    );
 }
