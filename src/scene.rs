@@ -54,7 +54,7 @@ pub struct Simulation {
     pub time_step: Auto,
     pub cfl: f64,
     pub threads: usize,
-    /// Distance to a wall plane below which the guard pushes a particle back; auto = r / 2.
+    /// Distance to a wall plane below which the guard pushes a particle back; auto = r.
     pub wall_gap: Auto,
     /// Particles leaving this box are removed; auto = everything in the scene, grown by half
     /// its size on every side.

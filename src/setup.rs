@@ -136,7 +136,8 @@ impl Simulation {
 
         // Fluid lattice: centres at min + r + 2r i, filling each block.
         let wall_gap = match sim.wall_gap {
-            Auto::Auto => 0.5 * r,
+            // r: particle centres half a spacing from the wall, as in the lattice itself
+            Auto::Auto => r,
             Auto::Value(g) => g,
         };
         let mut particles = Particles::default();
@@ -310,11 +311,13 @@ fn mesh_is_closed(mesh: &TriMesh) -> bool {
         .unwrap_or(false)
 }
 
-/// A start position inside a wall, or closer to its plane than the guard allows, is dropped.
+/// A start position inside a wall, or closer to its plane than half the guard's gap, is dropped.
 fn too_close(w: &SolverWall, info: &WallInfo, p: Vec3A, gap: f32) -> bool {
     let near = w.boundary.query(p).is_some_and(|s| {
         let d = if s.two_sided { s.d.abs() } else { s.d };
-        d < gap
+        // half the gap: a lattice laid against a wall starts r from it, and near edges a bit
+        // closer to their planes; the guard's first step moves those the rest of the way
+        d < 0.5 * gap
     });
     near || info.contains(p)
 }

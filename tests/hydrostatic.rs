@@ -10,7 +10,7 @@ use polywall::setup::Simulation;
 const R: f32 = 0.01;
 const W: f32 = 0.16;
 
-/// A 0.16 m square tank filled 0.2 m deep, settled for 1.5 s. Artificial viscosity 0.1 (the
+/// A 0.16 m square tank filled 0.2 m deep, settled for 2 s. Artificial viscosity 0.1 (the
 /// default is 0.02) damps the start-up sloshing within CI's time. Returns the simulation and
 /// the free-surface height (mean height of the top layer + r).
 fn settled_tank() -> (Simulation, f32) {
@@ -30,7 +30,7 @@ fn settled_tank() -> (Simulation, f32) {
         "#
     );
     let mut sim = simulation(&toml, std::path::Path::new("."));
-    while sim.solver.time < 1.5 {
+    while sim.solver.time < 2.0 {
         sim.step(1.0);
     }
     let p = &sim.solver.particles;
@@ -87,15 +87,11 @@ fn hydrostatic_tank_has_rest_density_next_to_walls() {
     );
 }
 
-/// The column is at rest and carries rho0 g H at the bottom (bulk pressure fitted linearly in
-/// depth and extrapolated to the floor, and the lowest layer itself).
-#[test]
-#[ignore = "fails: after 1.5 s the tank still sloshes; bulk pressure fit dp/dz -3909 Pa/m, p(0) 0.89 rho0 g H"]
-fn hydrostatic_tank_is_at_rest_with_hydrostatic_bottom_pressure() {
-    let (sim, surface) = settled_tank();
+/// Least-squares p = a z + b over the bulk (away from side walls, floor and surface):
+/// returns (dp/dz, p at the floor).
+fn bulk_pressure_fit(sim: &Simulation, surface: f32) -> (f64, f64) {
     let p = &sim.solver.particles;
-    let (rho0, h, g) = (sim.solver.params.rho0, sim.solver.params.h, 9.81f32);
-    // least-squares p = a z + b over the bulk (away from side walls, floor and surface)
+    let h = sim.solver.params.h;
     let (mut n, mut sz, mut szz, mut sp, mut szp) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
     for (i, x) in p.pos.iter().enumerate() {
         if side_dist(*x) > h && x.z > h && x.z < surface - h {
@@ -108,16 +104,51 @@ fn hydrostatic_tank_is_at_rest_with_hydrostatic_bottom_pressure() {
         }
     }
     let slope = (n * szp - sz * sp) / (n * szz - sz * sz);
-    let floor = (sp - slope * sz) / n;
-    let want = (rho0 * g * surface) as f64;
-    println!("bulk fit: dp/dz = {slope:.0} Pa/m (-rho0 g = {:.0}), p(0) = {floor:.0} Pa vs rho0 g H = {want:.0} Pa", -rho0 * g);
+    (slope, (sp - slope * sz) / n)
+}
+
+/// The column is at rest and carries rho0 g H at the bottom: the bulk pressure, fitted
+/// linearly in height and extrapolated to the floor, averaged over 10 snapshots of the
+/// settled window (WCSPH pressure is noisy from one step to the next).
+#[test]
+#[ignore = "fails: over 2.0-2.5 s the rms speed is still 0.03-0.06 m/s (> 1 % of sqrt(g H)) and the averaged fit gives p(0) = 0.87 rho0 g H, dp/dz = -8413 Pa/m"]
+fn hydrostatic_tank_is_at_rest_with_hydrostatic_bottom_pressure() {
+    let (mut sim, surface) = settled_tank();
+    let g = 9.81f64;
+    let rho0 = sim.solver.params.rho0 as f64;
+    let (mut slope, mut floor, mut rms) = (0.0, 0.0, 0.0f64);
+    let samples = 10;
+    for k in 1..=samples {
+        let t = sim.solver.time + 0.05;
+        while sim.solver.time < t {
+            sim.step(1.0);
+        }
+        let (s, f) = bulk_pressure_fit(&sim, surface);
+        slope += s / samples as f64;
+        floor += f / samples as f64;
+        let v = &sim.solver.particles.vel;
+        let ms = v.iter().map(|v| v.length_squared() as f64).sum::<f64>() / v.len() as f64;
+        rms = rms.max(ms.sqrt());
+        println!(
+            "snapshot {k}: dp/dz {s:.0} Pa/m, p(0) {f:.0} Pa, rms speed {:.4} m/s",
+            ms.sqrt()
+        );
+    }
+    let want = rho0 * g * surface as f64;
+    println!(
+        "mean bulk fit: dp/dz = {slope:.0} Pa/m (-rho0 g = {:.0}), p(0) = {floor:.0} Pa = {:.3} rho0 g H",
+        -rho0 * g,
+        floor / want
+    );
     assert!(
         (floor / want - 1.0).abs() < 0.05,
         "bottom pressure {floor} vs {want}"
     );
-    let rms = (p.vel.iter().map(|v| v.length_squared()).sum::<f32>() / p.len() as f32).sqrt();
-    let vref = (g * surface).sqrt();
-    println!("rms speed {rms:.4} m/s = {:.4} sqrt(g H)", rms / vref);
+    let vref = (g * surface as f64).sqrt();
+    println!(
+        "largest rms speed {rms:.4} m/s = {:.4} sqrt(g H)",
+        rms / vref
+    );
     assert!(rms < 0.01 * vref, "residual rms speed {rms} m/s");
 }
 
@@ -149,12 +180,13 @@ fn interior_lattice_particles_start_at_rest_density() {
 /// A closed box completely filled with fluid, without gravity: nothing drives it, so its
 /// kinetic energy can never exceed the elastic energy the start-up lattice stores (the Tait
 /// internal energy m int p / rho^2 d rho of each particle after the first step). SPEC's
-/// pressure terms break this by orders of magnitude; the energy-consistent terms keep it.
+/// pressure terms break this; the energy-consistent terms keep it. The guard's gap is r/2
+/// here: the default gap r holds the wall layer so firmly that it hides the pump.
 #[test]
 fn closed_full_box_without_gravity_gains_no_energy() {
     let scene = |terms: &str| {
         format!(
-            "[simulation]\nparticle_radius = 0.01\ngravity = [0.0, 0.0, 0.0]\n[fluid]\nviscosity = 0.05\nspeed_of_sound = 20\npressure_terms = \"{terms}\"\n\
+            "[simulation]\nparticle_radius = 0.01\ngravity = [0.0, 0.0, 0.0]\nwall_gap = 0.005\n[fluid]\nviscosity = 0.05\nspeed_of_sound = 20\npressure_terms = \"{terms}\"\n\
              [[fluid_block]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.2, 0.2, 0.2]\n[[wall]]\nbox = {{ min = [0.0, 0.0, 0.0], max = [0.2, 0.2, 0.2] }}\n"
         )
     };
