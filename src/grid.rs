@@ -154,15 +154,6 @@ impl NeighbourGrid {
             }
         }
     }
-
-    /// Bytes held by the grid's own buffers (for memory reports).
-    pub fn heap_bytes(&self) -> usize {
-        4 * (self.rank_of_cell.capacity()
-            + self.cell_start.capacity()
-            + self.particle_cell.capacity()
-            + self.order.capacity()
-            + self.cursor.capacity())
-    }
 }
 
 /// Applies `order` to `data` in place using `scratch` (`data[i] = old[order[i]]`).

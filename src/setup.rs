@@ -51,10 +51,6 @@ impl Emitter {
         }
         emitted
     }
-
-    pub fn is_active(&self, time: f64) -> bool {
-        time < self.end
-    }
 }
 
 /// Everything needed to run a scene.
@@ -126,11 +122,7 @@ impl Simulation {
                 SlipSpec::NoSlip => Slip::NoSlip,
                 SlipSpec::FreeSlip => Slip::FreeSlip,
             };
-            solver_walls.push(SolverWall {
-                boundary,
-                slip,
-                kind,
-            });
+            solver_walls.push(SolverWall { boundary, slip });
             walls.push(WallInfo { label, mesh, kind });
         }
 

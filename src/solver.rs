@@ -12,7 +12,7 @@ use rayon::prelude::*;
 
 use crate::grid::{permute, NeighbourGrid};
 use crate::kernels::Kernels;
-use crate::wall::{weights, DiscreteBoundary, WallKind};
+use crate::wall::{weights, DiscreteBoundary};
 
 /// Slip condition of a wall's viscosity term (SPEC sec. 3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -72,7 +72,6 @@ const TAIT_GAMMA: f32 = 7.0;
 pub struct SolverWall {
     pub boundary: DiscreteBoundary,
     pub slip: Slip,
-    pub kind: WallKind,
 }
 
 /// Structure of arrays for the fluid particles; all arrays share one ordering, which changes
@@ -485,26 +484,5 @@ impl Solver {
     pub fn add_particle(&mut self, pos: Vec3A, vel: Vec3A) {
         let rho0 = self.params.rho0;
         self.particles.push(pos, vel, rho0);
-    }
-
-    /// Bytes of the solver's per-particle and grid buffers (for memory reports).
-    pub fn heap_bytes(&self) -> usize {
-        let p = &self.particles;
-        let v3 = std::mem::size_of::<Vec3A>();
-        let per_wall: usize = self
-            .samples
-            .iter()
-            .map(|s| s.d.capacity() * 4 + s.normal.capacity() * v3)
-            .sum();
-        (p.pos.capacity()
-            + p.vel.capacity()
-            + p.acc.capacity()
-            + self.scratch_v3.capacity()
-            + self.old_pos.capacity())
-            * v3
-            + (p.rho.capacity() + p.pressure.capacity() + self.scratch_f.capacity()) * 4
-            + (p.id.capacity() + self.scratch_u.capacity()) * 4
-            + per_wall
-            + self.grid.heap_bytes()
     }
 }
