@@ -68,7 +68,9 @@ pub struct Summary {
     pub frames: usize,
     pub particles_dropped_at_start: usize,
     pub particles_removed_outside_domain: usize,
+    /// Pushes back to `wall_gap` (from the local plane or from the mesh itself).
     pub guard_plane_corrections: u64,
+    /// Motions stopped by the exact segment test against the mesh.
     pub guard_crossing_corrections: u64,
     pub speed_of_sound: f64,
     pub seconds_per_phase: PhaseSeconds,

@@ -427,10 +427,7 @@ impl Solver {
                         // (a hair of slack so particles resting at the gap are not re-pushed)
                         if d < gap * 0.999 {
                             *x += n * (gap - d);
-                            let vn = v.dot(n);
-                            if vn < 0.0 {
-                                *v -= n * vn;
-                            }
+                            remove_velocity_into(v, n);
                             hits.0 += 1;
                         }
                         // The plane is exact on faces only; near edges and vertices keep the
@@ -442,10 +439,7 @@ impl Solver {
                                 break;
                             };
                             *x += away * (gap - dist);
-                            let vn = v.dot(away);
-                            if vn < 0.0 {
-                                *v -= away * vn;
-                            }
+                            remove_velocity_into(v, away);
                             hits.0 += 1;
                         }
                     } else if (*x - old[i]).length_squared() < h * h {
@@ -463,10 +457,7 @@ impl Solver {
                             .into_iter()
                             .find(|&y| wall.boundary.first_crossing(old[i], y).is_none())
                             .unwrap_or(old[i]);
-                        let vn = v.dot(c.normal);
-                        if vn < 0.0 {
-                            *v -= c.normal * vn;
-                        }
+                        remove_velocity_into(v, c.normal);
                         hits.1 += 1;
                     }
                 }
@@ -484,5 +475,14 @@ impl Solver {
     pub fn add_particle(&mut self, pos: Vec3A, vel: Vec3A) {
         let rho0 = self.params.rho0;
         self.particles.push(pos, vel, rho0);
+    }
+}
+
+/// Removes the part of `v` that points into a wall whose fluid-side normal is `n` (static
+/// wall: the wall velocity is zero).
+fn remove_velocity_into(v: &mut Vec3A, n: Vec3A) {
+    let vn = v.dot(n);
+    if vn < 0.0 {
+        *v -= n * vn;
     }
 }
