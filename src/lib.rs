@@ -1,12 +1,13 @@
 //! polywall: SPH fluid simulation with reconstructed polygon walls (see SPEC.md).
 //!
 //! Where things are: `kernels` (Müller 2003 kernels), `grid` (neighbour search), `solver`
-//! (WCSPH step and no-penetration guard), `wall` (meshes, topology, voxelizer, plane
+//! (WCSPH step and no-penetration guard), `particle_wall` (the boundary-particle baseline), `wall` (meshes, topology, voxelizer, plane
 //! reconstruction, wall weights, query), `scene` (scene files), `setup` (scene -> solver),
 //! `run` (time loop, frames, summary), `io` (PLY frames).
 pub mod grid;
 pub mod io;
 pub mod kernels;
+pub mod particle_wall;
 pub mod run;
 pub mod scene;
 pub mod setup;

@@ -4,6 +4,8 @@
 use anyhow::{bail, Result};
 use glam::{DVec3, Vec3A};
 
+use crate::kernels::Kernels;
+use crate::particle_wall::ParticleWall;
 use crate::scene::{Auto, BoundarySpec, KindSpec, PressureTermsSpec, Scene, SlipSpec};
 use crate::solver::{Params, Particles, PressureTerms, Slip, Solver, SolverWall};
 use crate::wall::{DiscreteBoundary, TriMesh, WallKind};
@@ -86,9 +88,6 @@ impl Simulation {
         let mut walls = Vec::new();
         let mut solver_walls = Vec::new();
         for (i, w) in scene.wall.iter().enumerate() {
-            if w.boundary == BoundarySpec::Particles {
-                bail!("wall[{i}]: boundary = \"particles\" (the particle-wall baseline) is not available in this build");
-            }
             let (mut mesh, label, default_kind) = match (&w.mesh, &w.box_) {
                 (Some(path), _) => {
                     let full = scene.resolve(path);
@@ -122,7 +121,14 @@ impl Simulation {
                 SlipSpec::NoSlip => Slip::NoSlip,
                 SlipSpec::FreeSlip => Slip::FreeSlip,
             };
-            solver_walls.push(SolverWall { boundary, slip });
+            // Boundary particles at spacing r, half the fluid's (Akinci et al. 2012).
+            let particles = (w.boundary == BoundarySpec::Particles)
+                .then(|| ParticleWall::sample(&mesh, r, &Kernels::new(h as f32)));
+            solver_walls.push(SolverWall {
+                boundary,
+                slip,
+                particles,
+            });
             walls.push(WallInfo { label, mesh, kind });
         }
 
@@ -134,6 +140,7 @@ impl Simulation {
         };
         let mut particles = Particles::default();
         let mut dropped = 0;
+        let rest_distance = crate::particle_wall::rest_distance(spacing, h) as f32;
         for b in &scene.fluid_block {
             let (lo, hi) = (v3(b.min), v3(b.max));
             let n = ((hi - lo) / spacing + 1e-6).floor().as_uvec3();
@@ -150,7 +157,7 @@ impl Simulation {
                         let blocked = solver_walls
                             .iter()
                             .zip(&walls)
-                            .any(|(w, info)| too_close(w, info, p, wall_gap as f32));
+                            .any(|(w, info)| too_close(w, info, p, wall_gap as f32, rest_distance));
                         if blocked {
                             dropped += 1;
                             continue;
@@ -303,13 +310,19 @@ fn mesh_is_closed(mesh: &TriMesh) -> bool {
         .unwrap_or(false)
 }
 
-/// A start position inside a wall, or closer to its plane than half the guard's gap, is dropped.
-fn too_close(w: &SolverWall, info: &WallInfo, p: Vec3A, gap: f32) -> bool {
+/// A start position inside a wall, or closer to its plane than half the guard's gap (for a
+/// particle wall: than its rest distance), is dropped.
+fn too_close(w: &SolverWall, info: &WallInfo, p: Vec3A, gap: f32, rest_distance: f32) -> bool {
     let near = w.boundary.query(p).is_some_and(|s| {
         let d = if s.two_sided { s.d.abs() } else { s.d };
         // half the gap: a lattice laid against a wall starts r from it, and near edges a bit
         // closer to their planes; the guard's first step moves those the rest of the way
-        d < 0.5 * gap
+        let min = if w.particles.is_some() {
+            rest_distance
+        } else {
+            0.5 * gap
+        };
+        d < min
     });
     near || info.contains(p)
 }

@@ -12,6 +12,7 @@ use rayon::prelude::*;
 
 use crate::grid::{permute, NeighbourGrid};
 use crate::kernels::Kernels;
+use crate::particle_wall::ParticleWall;
 use crate::wall::{weights, DiscreteBoundary};
 
 /// Slip condition of a wall's viscosity term (SPEC sec. 3).
@@ -72,6 +73,9 @@ const TAIT_GAMMA: f32 = 7.0;
 pub struct SolverWall {
     pub boundary: DiscreteBoundary,
     pub slip: Slip,
+    /// `Some` for the particle-wall baseline (SPEC sec. 9): its boundary particles replace the
+    /// analytic weights and the plane push; `boundary` then only serves the exact crossing test.
+    pub particles: Option<ParticleWall>,
 }
 
 /// Structure of arrays for the fluid particles; all arrays share one ordering, which changes
@@ -232,6 +236,10 @@ impl Solver {
         for (wall, s) in self.walls.iter().zip(self.samples.iter_mut()) {
             s.d.resize(n, f32::INFINITY);
             s.normal.resize(n, Vec3A::ZERO);
+            if wall.particles.is_some() {
+                s.d.fill(f32::INFINITY); // no plane: no analytic weight, no plane push
+                continue;
+            }
             s.d.par_iter_mut()
                 .zip(s.normal.par_iter_mut())
                 .zip(pos.par_iter())
@@ -256,6 +264,7 @@ impl Solver {
         let pos = &self.particles.pos;
         let grid = &self.grid;
         let samples = &self.samples;
+        let walls = &self.walls;
         self.particles
             .rho
             .par_iter_mut()
@@ -273,6 +282,9 @@ impl Solver {
                 let mut r = mass * sum;
                 for ws in samples {
                     r += weights::density(ws.d[i] / h, rho0); // eq. 8-10
+                }
+                for pw in walls.iter().filter_map(|w| w.particles.as_ref()) {
+                    r += pw.density(xi, k, rho0);
                 }
                 *rho = r;
                 // Tait equation, negative pressure clamped (no tensile instability).
@@ -339,6 +351,9 @@ impl Solver {
                     }
                 });
                 for (wall, ws) in walls.iter().zip(samples) {
+                    if let Some(pw) = &wall.particles {
+                        a += pw.acceleration((xi, vi, pi, rho_i), prm, k, wall.slip);
+                    }
                     let d = ws.d[i];
                     if d >= h {
                         continue;
@@ -442,8 +457,9 @@ impl Solver {
                             remove_velocity_into(v, away);
                             hits.0 += 1;
                         }
-                    } else if (*x - old[i]).length_squared() < h * h {
+                    } else if wall.particles.is_none() && (*x - old[i]).length_squared() < h * h {
                         // No voxel within h + a at the start: the mesh is more than h away.
+                        // (Particle walls have no planes: their crossing test always runs.)
                         continue;
                     }
                     if let Some(c) = wall.boundary.first_crossing(old[i], *x) {
