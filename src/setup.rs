@@ -17,6 +17,8 @@ pub struct WallInfo {
     pub label: String,
     pub mesh: TriMesh,
     pub kind: WallKind,
+    /// The particle-wall baseline (`boundary = "particles"`) rather than the reconstructed wall.
+    pub particle_boundary: bool,
 }
 
 /// A round jet of fresh particles (SPEC sec. 11 `[[emitter]]`).
@@ -129,7 +131,12 @@ impl Simulation {
                 slip,
                 particles,
             });
-            walls.push(WallInfo { label, mesh, kind });
+            walls.push(WallInfo {
+                label,
+                mesh,
+                kind,
+                particle_boundary: w.boundary == BoundarySpec::Particles,
+            });
         }
 
         // Fluid lattice: centres at min + r + 2r i, filling each block.

@@ -63,7 +63,12 @@ impl WallsJson {
                 label: w.label.clone(),
                 mesh,
                 kind: format!("{:?}", w.kind).to_lowercase(),
-                boundary: "reconstructed".into(),
+                boundary: if w.particle_boundary {
+                    "particles"
+                } else {
+                    "reconstructed"
+                }
+                .into(),
                 moving: w.is_moving(),
             });
         }
