@@ -9,6 +9,7 @@ pub mod grid;
 pub mod io;
 pub mod kernels;
 pub mod particle_wall;
+pub mod render;
 pub mod run;
 pub mod scene;
 pub mod setup;

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
+use polywall::render::{render_run, FrameSelection, View};
 use polywall::run::{run, RunOptions};
 use polywall::scene::Scene;
 use polywall::setup::Simulation;
@@ -39,6 +40,22 @@ enum Command {
         /// No progress display.
         #[arg(long)]
         quiet: bool,
+    },
+    /// Draw PNG pictures of a run's frames: DIR/render/<view>_NNNNN.png (default: the last frame).
+    Render {
+        /// A run's output directory (with frames/, walls/ and walls.json).
+        run_dir: PathBuf,
+        /// The frame to draw.
+        #[arg(long, conflicts_with = "all")]
+        frame: Option<usize>,
+        /// Draw every frame.
+        #[arg(long)]
+        all: bool,
+        #[arg(long, value_enum, default_value = "side")]
+        view: View,
+        /// Where the PNGs go (default: RUN_DIR/render).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
 }
 
@@ -102,6 +119,23 @@ fn real_main() -> Result<()> {
                 summary.particles_inside_walls,
                 out_dir.display()
             );
+            Ok(())
+        }
+        Command::Render {
+            run_dir,
+            frame,
+            all,
+            view,
+            out,
+        } => {
+            let selection = match (frame, all) {
+                (Some(n), _) => FrameSelection::One(n),
+                (None, true) => FrameSelection::All,
+                (None, false) => FrameSelection::Last,
+            };
+            let out = out.unwrap_or_else(|| run_dir.join("render"));
+            let written = render_run(&run_dir, selection, view, &out)?;
+            println!("{} image(s) in {}", written.len(), out.display());
             Ok(())
         }
     }

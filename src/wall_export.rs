@@ -11,12 +11,12 @@ use std::io::{BufWriter, Write};
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::setup::WallInfo;
 use crate::wall::TriMesh;
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct WallRecord {
     pub label: String,
     /// The OBJ file, relative to the output directory.
@@ -28,14 +28,14 @@ pub struct WallRecord {
     pub moving: bool,
 }
 
-#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Transform {
     pub translation: [f64; 3],
     /// Unit quaternion [qx, qy, qz, qw].
     pub rotation: [f64; 4],
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct FrameTransforms {
     pub frame: usize,
     pub time: f64,
@@ -43,7 +43,7 @@ pub struct FrameTransforms {
 }
 
 /// The contents of `walls.json`, gathered while a run writes its frames.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct WallsJson {
     pub walls: Vec<WallRecord>,
     pub frames: Vec<FrameTransforms>,

@@ -1,0 +1,465 @@
+//! PNG pictures of a run (`polywall render`): particles as shaded disks coloured by speed, with a
+//! colour bar, the walls' meshes (filled, with their edges), the simulated time in a corner.
+//!
+//! Orthographic camera, fixed for the whole run from the bounds of the walls and of frame 0's
+//! particles. Walls come from the run directory: `walls/<i>_<label>.obj` (world space at t = 0)
+//! and `walls.json` (each wall's rigid pose per frame). Particles and wall triangles are drawn
+//! together from far to near (painter's algorithm). Rasterizing is tiny-skia's.
+
+pub mod plot;
+pub mod text;
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use glam::{DQuat, DVec3};
+use tiny_skia::{
+    Color, FillRule, GradientStop, Paint, PathBuilder, Pixmap, Point, RadialGradient, Rect,
+    SpreadMode, Stroke, Transform,
+};
+
+use crate::io::{read_frame, Frame};
+use crate::wall::TriMesh;
+use crate::wall_export::WallsJson;
+use text::{draw_text, text_width};
+
+/// Viewing direction.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum View {
+    /// Looking along +y: x to the right, z up.
+    Side,
+    /// Looking down -z: x to the right, y up.
+    Top,
+    /// Looking along (1, 1, -1) from above the -x -y corner.
+    Iso,
+}
+
+impl View {
+    pub fn name(self) -> &'static str {
+        match self {
+            View::Side => "side",
+            View::Top => "top",
+            View::Iso => "iso",
+        }
+    }
+
+    /// Unit (right, up, into the screen) vectors.
+    fn basis(self) -> (DVec3, DVec3, DVec3) {
+        let (dir, world_up) = match self {
+            View::Side => (DVec3::Y, DVec3::Z),
+            View::Top => (DVec3::NEG_Z, DVec3::Y),
+            View::Iso => (DVec3::new(1.0, 1.0, -1.0).normalize(), DVec3::Z),
+        };
+        let right = dir.cross(world_up).normalize();
+        (right, right.cross(dir), dir)
+    }
+}
+
+/// A run directory opened for rendering: frame files, wall meshes and poses, fixed camera.
+pub struct RunImages {
+    frames: Vec<PathBuf>,
+    walls: WallsJson,
+    meshes: Vec<TriMesh>,
+    radius: f64,
+    bounds: (DVec3, DVec3),
+    /// Upper end of the colour scale (m/s), the same for every frame of the run.
+    max_speed: f32,
+}
+
+/// Picture size and colour-bar room, in pixels.
+const WIDTH: u32 = 960;
+const BAR_ROOM: f32 = 130.0;
+const MARGIN: f32 = 24.0;
+
+impl RunImages {
+    pub fn open(run_dir: &Path) -> Result<RunImages> {
+        let frames_dir = run_dir.join("frames");
+        let mut frames: Vec<PathBuf> = std::fs::read_dir(&frames_dir)
+            .with_context(|| format!("{}: not a run directory", run_dir.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "ply"))
+            .collect();
+        frames.sort();
+        if frames.is_empty() {
+            bail!("{}: no frames", frames_dir.display());
+        }
+        let json_path = run_dir.join("walls.json");
+        let walls: WallsJson = serde_json::from_str(
+            &std::fs::read_to_string(&json_path)
+                .with_context(|| format!("cannot read {}", json_path.display()))?,
+        )
+        .with_context(|| format!("{}: not a walls.json", json_path.display()))?;
+        let meshes = walls
+            .walls
+            .iter()
+            .map(|w| TriMesh::load(&run_dir.join(&w.mesh)).map_err(anyhow::Error::from))
+            .collect::<Result<Vec<_>>>()?;
+        let first = read_frame(&frames[0])?;
+        let mut lo = DVec3::INFINITY;
+        let mut hi = DVec3::NEG_INFINITY;
+        for p in &first.particles {
+            let x = DVec3::from_array(p.pos.map(f64::from));
+            lo = lo.min(x);
+            hi = hi.max(x);
+        }
+        for m in &meshes {
+            let (a, b) = m.bounds();
+            lo = lo.min(a);
+            hi = hi.max(b);
+        }
+        let mut max_speed = 1e-3f32;
+        for f in &frames {
+            max_speed = max_speed.max(speed_percentile(&read_frame(f)?, 0.99));
+        }
+        Ok(RunImages {
+            radius: lattice_radius(&first),
+            frames,
+            walls,
+            meshes,
+            bounds: (lo, hi),
+            max_speed,
+        })
+    }
+
+    pub fn frame_count(&self) -> usize {
+        self.frames.len()
+    }
+
+    /// Renders frame `index` seen from `view` into `path`.
+    pub fn render(&self, index: usize, view: View, path: &Path) -> Result<()> {
+        let frame_path = self
+            .frames
+            .get(index)
+            .with_context(|| format!("no frame {index} (the run has {})", self.frames.len()))?;
+        let frame = read_frame(frame_path)?;
+        let pixmap = self.draw(&frame, index, view)?;
+        pixmap
+            .save_png(path)
+            .with_context(|| format!("cannot write {}", path.display()))
+    }
+
+    fn draw(&self, frame: &Frame, index: usize, view: View) -> Result<Pixmap> {
+        let camera = Camera::fit(self.bounds, view);
+        let mut pixmap = Pixmap::new(camera.width, camera.height).context("image too large")?;
+        pixmap.fill(Color::from_rgba8(250, 250, 252, 255));
+
+        // One depth-sorted list of particles and visible wall triangles, far to near.
+        let mut items: Vec<(f64, Item)> = Vec::new();
+        for (i, p) in frame.particles.iter().enumerate() {
+            let x = DVec3::from_array(p.pos.map(f64::from));
+            items.push((camera.depth(x), Item::Particle(i)));
+        }
+        let transforms = self.walls.frames.iter().find(|f| f.frame == index);
+        let mut placed = Vec::new();
+        for (w, mesh) in self.meshes.iter().enumerate() {
+            let pose = transforms.and_then(|f| f.transforms.get(w));
+            let (rot, shift) = pose.map_or((DQuat::IDENTITY, DVec3::ZERO), |t| {
+                (
+                    DQuat::from_array(t.rotation).normalize(),
+                    DVec3::from_array(t.translation),
+                )
+            });
+            let vertices: Vec<DVec3> = mesh.vertices.iter().map(|&v| rot * v + shift).collect();
+            let kind = self.walls.walls[w].kind.as_str();
+            for (t, tri) in mesh.triangles.iter().enumerate() {
+                let c = tri.map(|k| vertices[k as usize]);
+                let n = (c[1] - c[0]).cross(c[2] - c[0]).normalize_or_zero();
+                let facing = n.dot(camera.dir);
+                // A container shows its far inside faces, a solid its near faces, a shell all.
+                let visible = match kind {
+                    "container" => facing > 0.0,
+                    "solid" => facing < 0.0,
+                    _ => true,
+                };
+                if visible {
+                    let centre = (c[0] + c[1] + c[2]) / 3.0;
+                    items.push((camera.depth(centre), Item::Triangle(placed.len(), t)));
+                }
+            }
+            placed.push((vertices, mesh));
+        }
+        items.sort_by(|a, b| b.0.total_cmp(&a.0));
+
+        let px_radius = (self.radius * camera.scale).max(1.0) as f32;
+        let edge_paint = solid(Color::from_rgba8(70, 70, 80, 200));
+        let edge = Stroke {
+            width: 1.0,
+            ..Stroke::default()
+        };
+        for (_, item) in items {
+            match item {
+                Item::Particle(i) => {
+                    let p = &frame.particles[i];
+                    let speed = DVec3::from_array(p.vel.map(f64::from)).length() as f32;
+                    let (x, y) = camera.project(DVec3::from_array(p.pos.map(f64::from)));
+                    draw_disk(
+                        &mut pixmap,
+                        x,
+                        y,
+                        px_radius,
+                        speed_colour(speed / self.max_speed),
+                    );
+                }
+                Item::Triangle(w, t) => {
+                    let (vertices, mesh) = &placed[w];
+                    let c = mesh.triangles[t].map(|k| vertices[k as usize]);
+                    let n = (c[1] - c[0]).cross(c[2] - c[0]).normalize_or_zero();
+                    let shade = 0.55 + 0.45 * n.dot(camera.dir).abs();
+                    let grey = (200.0 * shade) as u8;
+                    let mut pb = PathBuilder::new();
+                    for (k, v) in c.iter().enumerate() {
+                        let (x, y) = camera.project(*v);
+                        if k == 0 {
+                            pb.move_to(x, y);
+                        } else {
+                            pb.line_to(x, y);
+                        }
+                    }
+                    pb.close();
+                    if let Some(path) = pb.finish() {
+                        let fill =
+                            solid(Color::from_rgba8(grey, grey, grey.saturating_add(12), 110));
+                        pixmap.fill_path(
+                            &path,
+                            &fill,
+                            FillRule::Winding,
+                            Transform::identity(),
+                            None,
+                        );
+                        pixmap.stroke_path(&path, &edge_paint, &edge, Transform::identity(), None);
+                    }
+                }
+            }
+        }
+        let ink = Color::from_rgba8(20, 20, 30, 255);
+        let label = format!(
+            "t = {:.3} s   {}   {} particles",
+            frame.time,
+            view.name(),
+            frame.particles.len()
+        );
+        draw_text(&mut pixmap, MARGIN * 0.5, MARGIN * 0.5, 2.0, &label, ink);
+        draw_colour_bar(&mut pixmap, self.max_speed, ink);
+        Ok(pixmap)
+    }
+}
+
+enum Item {
+    Particle(usize),
+    /// (placed wall, triangle)
+    Triangle(usize, usize),
+}
+
+/// Orthographic projection onto the image plane, fitted to the scene bounds.
+struct Camera {
+    right: DVec3,
+    up: DVec3,
+    dir: DVec3,
+    /// Pixels per metre.
+    scale: f64,
+    /// Projected (right, up) of the image's left and top edges.
+    left: f64,
+    top: f64,
+    width: u32,
+    height: u32,
+}
+
+impl Camera {
+    fn fit((lo, hi): (DVec3, DVec3), view: View) -> Camera {
+        let (right, up, dir) = view.basis();
+        let mut u = (f64::MAX, f64::MIN);
+        let mut v = (f64::MAX, f64::MIN);
+        for c in 0..8 {
+            let p = DVec3::new(
+                if c & 1 == 0 { lo.x } else { hi.x },
+                if c & 2 == 0 { lo.y } else { hi.y },
+                if c & 4 == 0 { lo.z } else { hi.z },
+            );
+            u = (u.0.min(p.dot(right)), u.1.max(p.dot(right)));
+            v = (v.0.min(p.dot(up)), v.1.max(p.dot(up)));
+        }
+        let span_u = (u.1 - u.0).max(1e-6);
+        let span_v = (v.1 - v.0).max(1e-6);
+        let room = WIDTH as f64 - BAR_ROOM as f64 - 2.0 * MARGIN as f64;
+        let scale = room / span_u;
+        // top margin also holds the time label
+        let height = ((span_v * scale) + 3.0 * MARGIN as f64).clamp(240.0, 1400.0) as u32;
+        let scale = scale.min((height as f64 - 3.0 * MARGIN as f64) / span_v);
+        Camera {
+            right,
+            up,
+            dir,
+            scale,
+            left: u.0 - MARGIN as f64 / scale,
+            top: v.1 + 2.0 * MARGIN as f64 / scale,
+            width: WIDTH,
+            height,
+        }
+    }
+
+    fn project(&self, p: DVec3) -> (f32, f32) {
+        (
+            ((p.dot(self.right) - self.left) * self.scale) as f32,
+            ((self.top - p.dot(self.up)) * self.scale) as f32,
+        )
+    }
+
+    /// Larger is farther from the viewer.
+    fn depth(&self, p: DVec3) -> f64 {
+        p.dot(self.dir)
+    }
+}
+
+fn solid(color: Color) -> Paint<'static> {
+    let mut paint = Paint::default();
+    paint.set_color(color);
+    paint.anti_alias = true;
+    paint
+}
+
+/// A disk lit from the upper left: a radial gradient from a light spot to a darker rim.
+fn draw_disk(pixmap: &mut Pixmap, x: f32, y: f32, r: f32, rgb: [f32; 3]) {
+    let Some(path) = PathBuilder::from_circle(x, y, r) else {
+        return;
+    };
+    let tone = |f: f32, towards: f32| {
+        let c = rgb.map(|c| c + (towards - c) * f);
+        Color::from_rgba(c[0], c[1], c[2], 1.0).unwrap_or(Color::BLACK)
+    };
+    let shader = RadialGradient::new(
+        Point::from_xy(x - 0.35 * r, y - 0.35 * r),
+        0.0,
+        Point::from_xy(x, y),
+        r,
+        vec![
+            GradientStop::new(0.0, tone(0.55, 1.0)),
+            GradientStop::new(0.6, tone(0.0, 0.0)),
+            GradientStop::new(1.0, tone(0.35, 0.0)),
+        ],
+        SpreadMode::Pad,
+        Transform::identity(),
+    );
+    let mut paint = solid(tone(0.0, 0.0));
+    if let Some(s) = shader {
+        paint.shader = s;
+    }
+    pixmap.fill_path(
+        &path,
+        &paint,
+        FillRule::Winding,
+        Transform::identity(),
+        None,
+    );
+}
+
+/// Viridis-like colour map (five stops of matplotlib's viridis, linearly interpolated), for
+/// `f` in [0, 1] (clamped).
+pub fn speed_colour(f: f32) -> [f32; 3] {
+    const STOPS: [[f32; 3]; 5] = [
+        [0.267, 0.005, 0.329],
+        [0.231, 0.322, 0.545],
+        [0.129, 0.569, 0.549],
+        [0.369, 0.788, 0.384],
+        [0.993, 0.906, 0.144],
+    ];
+    let x = f.clamp(0.0, 1.0) * 4.0;
+    let k = (x.floor() as usize).min(3);
+    let t = x - k as f32;
+    std::array::from_fn(|c| STOPS[k][c] + (STOPS[k + 1][c] - STOPS[k][c]) * t)
+}
+
+fn draw_colour_bar(pixmap: &mut Pixmap, max_speed: f32, ink: Color) {
+    let (w, h) = (pixmap.width() as f32, pixmap.height() as f32);
+    let x = w - BAR_ROOM + 20.0;
+    let (top, bottom) = (2.5 * MARGIN, h - MARGIN);
+    let steps = 64;
+    for s in 0..steps {
+        let f0 = s as f32 / steps as f32;
+        let y = bottom - (bottom - top) * (f0 + 1.0 / steps as f32);
+        let c = speed_colour(f0 + 0.5 / steps as f32);
+        let paint = solid(Color::from_rgba(c[0], c[1], c[2], 1.0).unwrap_or(Color::BLACK));
+        if let Some(r) = Rect::from_xywh(x, y, 18.0, (bottom - top) / steps as f32 + 0.5) {
+            pixmap.fill_rect(r, &paint, Transform::identity(), None);
+        }
+    }
+    draw_text(pixmap, x - 4.0, top - 30.0, 1.0, "speed m/s", ink);
+    let top_label = format!("{max_speed:.2}");
+    draw_text(pixmap, x + 24.0, top - 4.0, 1.0, &top_label, ink);
+    draw_text(pixmap, x + 24.0, bottom - 8.0, 1.0, "0", ink);
+    let mid = format!("{:.2}", 0.5 * max_speed);
+    draw_text(pixmap, x + 24.0, 0.5 * (top + bottom) - 4.0, 1.0, &mid, ink);
+    debug_assert!(text_width(&top_label, 1.0) < BAR_ROOM - 44.0);
+}
+
+/// The speed below which a fraction `q` of the frame's particles are.
+fn speed_percentile(frame: &Frame, q: f64) -> f32 {
+    let mut s: Vec<f32> = frame
+        .particles
+        .iter()
+        .map(|p| (p.vel[0].powi(2) + p.vel[1].powi(2) + p.vel[2].powi(2)).sqrt())
+        .collect();
+    if s.is_empty() {
+        return 0.0;
+    }
+    s.sort_by(f32::total_cmp);
+    s[((s.len() - 1) as f64 * q) as usize]
+}
+
+/// Particle radius r from frame 0, a lattice of spacing 2r: half the median distance to the
+/// nearest neighbour (of up to 200 particles, against all).
+fn lattice_radius(frame: &Frame) -> f64 {
+    let p: Vec<DVec3> = frame
+        .particles
+        .iter()
+        .map(|p| DVec3::from_array(p.pos.map(f64::from)))
+        .collect();
+    let stride = (p.len() / 200).max(1);
+    let mut nearest: Vec<f64> = (0..p.len())
+        .step_by(stride)
+        .map(|i| {
+            (0..p.len())
+                .filter(|&j| j != i)
+                .map(|j| p[i].distance(p[j]))
+                .fold(f64::MAX, f64::min)
+        })
+        .filter(|d| d.is_finite() && *d < f64::MAX)
+        .collect();
+    if nearest.is_empty() {
+        return 0.005;
+    }
+    nearest.sort_by(f64::total_cmp);
+    0.5 * nearest[nearest.len() / 2]
+}
+
+/// Which frames to render.
+pub enum FrameSelection {
+    One(usize),
+    Last,
+    All,
+}
+
+/// Renders the selected frames of `run_dir` into `out_dir` as `<view>_NNNNN.png`; returns the
+/// files written.
+pub fn render_run(
+    run_dir: &Path,
+    selection: FrameSelection,
+    view: View,
+    out_dir: &Path,
+) -> Result<Vec<PathBuf>> {
+    let run = RunImages::open(run_dir)?;
+    std::fs::create_dir_all(out_dir)
+        .with_context(|| format!("cannot create {}", out_dir.display()))?;
+    let frames: Vec<usize> = match selection {
+        FrameSelection::One(n) => vec![n],
+        FrameSelection::Last => vec![run.frame_count() - 1],
+        FrameSelection::All => (0..run.frame_count()).collect(),
+    };
+    frames
+        .into_iter()
+        .map(|n| {
+            let path = out_dir.join(format!("{}_{n:05}.png", view.name()));
+            run.render(n, view, &path)?;
+            Ok(path)
+        })
+        .collect()
+}
