@@ -217,10 +217,11 @@ mod tests {
 
     #[test]
     fn ticks_cover_the_range_in_round_steps() {
+        // span 0.857 / 6 = 0.14 per tick: rounded up to 0.2
         let (t, lo, hi) = ticks(0.013, 0.87);
-        assert_eq!((lo, hi), (0.0, 0.9));
-        assert_eq!(t.len(), 10);
-        assert!((t[1] - 0.1).abs() < 1e-12);
+        assert_eq!((lo, hi), (0.0, 1.0));
+        assert_eq!(t.len(), 6);
+        assert!((t[1] - 0.2).abs() < 1e-12);
         assert_eq!(tick_label(0.30000000000000004), "0.3");
         assert_eq!(tick_label(-0.0), "0");
     }
