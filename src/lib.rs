@@ -5,6 +5,7 @@
 //! reconstruction, wall weights, query), `scene` (scene files), `setup` (scene -> solver),
 //! `run` (time loop, frames, summary), `io` (PLY frames), `wall_export`
 //! (wall meshes and per-frame wall transforms, `walls.json`).
+pub mod experiment;
 pub mod grid;
 pub mod io;
 pub mod kernels;

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
+use polywall::experiment::{run_experiment, Experiment};
 use polywall::render::{render_run, FrameSelection, View};
 use polywall::run::{run, RunOptions};
 use polywall::scene::Scene;
@@ -54,6 +55,14 @@ enum Command {
         #[arg(long, value_enum, default_value = "side")]
         view: View,
         /// Where the PNGs go (default: RUN_DIR/render).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Run an experiment with both wall models and write OUT/report.md with tables and figures.
+    Experiment {
+        #[arg(value_enum)]
+        name: Experiment,
+        /// Output directory (default: experiments/<name>).
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -136,6 +145,15 @@ fn real_main() -> Result<()> {
             let out = out.unwrap_or_else(|| run_dir.join("render"));
             let written = render_run(&run_dir, selection, view, &out)?;
             println!("{} image(s) in {}", written.len(), out.display());
+            Ok(())
+        }
+        Command::Experiment { name, out } => {
+            let out = out.unwrap_or_else(|| {
+                let value = clap::ValueEnum::to_possible_value(&name).expect("no skipped variants");
+                PathBuf::from("experiments").join(value.get_name())
+            });
+            let report = run_experiment(name, &out)?;
+            println!("report: {}", report.display());
             Ok(())
         }
     }

@@ -1,0 +1,242 @@
+//! The seed paper's Fig. 8 (SPEC sec. 10): water dropped on the apex of a 4-triangle mountain,
+//! with both wall models. Pictures at 0.68 s and 0.83 s (side and top); measured at those times:
+//! the fraction of the water still on the slopes, its mean speed down the slope, and at the end
+//! how the water that left the roof splits between the four faces (by the face whose sector of
+//! the footprint it is in), against the faces' share of the roof's area.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::Result;
+use glam::DVec3;
+
+use super::{shipped_scene, simulate, table, WallModel};
+use crate::io::Frame;
+use crate::render::{render_run, FrameSelection, View};
+use crate::scene::Scene;
+
+const SCENE: &str = include_str!("../../examples/mountain/scene.toml");
+const MESH: &str = include_str!("../../examples/mountain/mountain.obj");
+
+/// Half footprint (x, y) and apex height of the mountain (examples/mountain/mountain.obj).
+const HALF_X: f64 = 0.22;
+const HALF_Y: f64 = 0.14;
+const APEX: f64 = 0.08;
+/// The paper's picture times.
+pub const TIMES: [f64; 2] = [0.68, 0.83];
+const FRAME_RATE: f64 = 100.0;
+
+/// The four faces: +x, -x, +y, -y.
+pub const FACES: [&str; 4] = ["+x", "-x", "+y", "-y"];
+
+/// Height of the roof at (x, y) inside the footprint: each face holds the apex and one base edge.
+fn roof(x: f64, y: f64) -> f64 {
+    APEX * (1.0 - (x.abs() / HALF_X).max(y.abs() / HALF_Y))
+}
+
+/// The face whose sector of the footprint (x, y) is in.
+fn face_of(x: f64, y: f64) -> usize {
+    if x.abs() / HALF_X >= y.abs() / HALF_Y {
+        if x >= 0.0 {
+            0
+        } else {
+            1
+        }
+    } else if y >= 0.0 {
+        2
+    } else {
+        3
+    }
+}
+
+fn downhill(face: usize) -> DVec3 {
+    match face {
+        0 => DVec3::new(HALF_X, 0.0, -APEX),
+        1 => DVec3::new(-HALF_X, 0.0, -APEX),
+        2 => DVec3::new(0.0, HALF_Y, -APEX),
+        _ => DVec3::new(0.0, -HALF_Y, -APEX),
+    }
+    .normalize()
+}
+
+/// Share of the roof's area per face.
+pub fn area_shares() -> [f64; 4] {
+    let ax = HALF_Y * (HALF_X * HALF_X + APEX * APEX).sqrt(); // 0.5 * base 2 HALF_Y * slant
+    let ay = HALF_X * (HALF_Y * HALF_Y + APEX * APEX).sqrt();
+    let total = 2.0 * (ax + ay);
+    [ax / total, ax / total, ay / total, ay / total]
+}
+
+/// What a mountain run measured.
+pub struct MountainResult {
+    pub model: WallModel,
+    pub particles: usize,
+    /// At each of `TIMES`: (fraction on the slopes, mean speed down the slope of those, m/s).
+    pub on_slopes: Vec<(f64, f64)>,
+    /// At the end: share per face of the water that is off the roof.
+    pub split: [f64; 4],
+    pub guard_crossings: u64,
+    pub inside_walls: usize,
+}
+
+/// Water on the roof: over the footprint, above the roof and within `band` of it.
+fn on_slopes(f: &Frame, band: f64) -> (f64, f64) {
+    let mut count = 0usize;
+    let mut speed = 0.0;
+    for p in &f.particles {
+        let [x, y, z] = p.pos.map(f64::from);
+        if x.abs() < HALF_X && y.abs() < HALF_Y {
+            let above = z - roof(x, y);
+            if above > 0.0 && above < band {
+                count += 1;
+                speed += DVec3::from_array(p.vel.map(f64::from)).dot(downhill(face_of(x, y)));
+            }
+        }
+    }
+    (
+        count as f64 / f.particles.len().max(1) as f64,
+        if count > 0 { speed / count as f64 } else { 0.0 },
+    )
+}
+
+/// The shipped mountain scene with one wall model, `radius` and `duration`, frames every 10 ms.
+pub fn scene(model: WallModel, radius: f64, duration: f64, dir: &Path) -> Result<Scene> {
+    std::fs::create_dir_all(dir)?;
+    std::fs::write(dir.join("mountain.obj"), MESH)?;
+    let mut scene = shipped_scene(SCENE, dir)?;
+    scene.simulation.particle_radius = radius;
+    scene.simulation.duration = duration;
+    scene.simulation.frame_rate = FRAME_RATE;
+    model.apply(&mut scene);
+    Ok(scene)
+}
+
+/// Runs the mountain with one wall model into `dir` and measures it; `times` may be cut short
+/// by `duration`.
+pub fn measure(model: WallModel, radius: f64, duration: f64, dir: &Path) -> Result<MountainResult> {
+    let scene = scene(model, radius, duration, dir)?;
+    let res = simulate(&scene, dir)?;
+    let frame_at =
+        |t: f64| &res.frames[((t * FRAME_RATE).round() as usize).min(res.frames.len() - 1)];
+    let band = 2.0 * 4.0 * radius; // two kernel radii
+    let on = TIMES
+        .iter()
+        .filter(|&&t| t <= duration + 1e-9)
+        .map(|&t| on_slopes(frame_at(t), band))
+        .collect();
+    let last = res.frames.last().expect("frame 0 exists");
+    let mut split = [0.0; 4];
+    let mut off = 0.0;
+    for p in &last.particles {
+        let [x, y, z] = p.pos.map(f64::from);
+        let on_roof = x.abs() < HALF_X && y.abs() < HALF_Y && z > roof(x, y);
+        if !on_roof {
+            split[face_of(x, y)] += 1.0;
+            off += 1.0;
+        }
+    }
+    Ok(MountainResult {
+        model,
+        particles: res.summary.particles,
+        on_slopes: on,
+        split: split.map(|s| s / f64::max(off, 1.0)),
+        guard_crossings: res.summary.guard_crossing_corrections,
+        inside_walls: res.summary.particles_inside_walls,
+    })
+}
+
+pub fn report(out: &Path) -> Result<String> {
+    let radius = 0.002;
+    let duration = 0.9;
+    let mut results = Vec::new();
+    for model in WallModel::BOTH {
+        let dir = out.join(model.name());
+        results.push(measure(model, radius, duration, &dir)?);
+    }
+    let mut md = String::new();
+    let _ = writeln!(md, "# Mountain (the seed paper's Fig. 8)\n");
+    let _ = writeln!(md, "A 6 cm water cube (r = {radius} m) dropped 1 cm above the apex of the 4-triangle roof (0.44 x 0.28 x 0.08 m, an open shell), a box tank below. \"On the slopes\": over the footprint, above the roof and within 2h of it; speed: mean velocity component down the face each particle is over. Split: at {duration} s, the water off the roof by the face whose sector of the footprint it lies in.\n");
+    let mut rows = Vec::new();
+    for r in &results {
+        for (k, &(frac, speed)) in r.on_slopes.iter().enumerate() {
+            rows.push(vec![
+                r.model.name().to_string(),
+                format!("{}", TIMES[k]),
+                format!("{:.1} %", 100.0 * frac),
+                format!("{speed:.3}"),
+            ]);
+        }
+    }
+    md += &table(
+        &[
+            "wall",
+            "t (s)",
+            "on the slopes",
+            "mean speed down the slope (m/s)",
+        ],
+        &rows,
+    );
+    let shares = area_shares();
+    let mut rows = vec![{
+        let mut r = vec!["roof area".to_string()];
+        r.extend(shares.iter().map(|s| format!("{:.1} %", 100.0 * s)));
+        r.extend(["".into(), "".into(), "".into()]);
+        r
+    }];
+    for r in &results {
+        let mut row = vec![r.model.name().to_string()];
+        row.extend(r.split.iter().map(|s| format!("{:.1} %", 100.0 * s)));
+        row.push(r.particles.to_string());
+        row.push(r.guard_crossings.to_string());
+        row.push(r.inside_walls.to_string());
+        rows.push(row);
+    }
+    let _ = writeln!(md, "\nSplit of the water that left the roof, by face:\n");
+    let mut header = vec![""];
+    header.extend(FACES);
+    header.extend(["particles", "guard crossings", "inside walls"]);
+    md += &table(&header, &rows);
+    let _ = writeln!(md);
+    for r in &results {
+        let dir = out.join(r.model.name());
+        for t in TIMES {
+            for view in [View::Side, View::Top] {
+                let n = (t * FRAME_RATE).round() as usize;
+                let img = render_run(&dir, FrameSelection::One(n), view, &dir.join("render"))?;
+                if let Some(p) = img.first().and_then(|p| p.strip_prefix(out).ok()) {
+                    let _ = writeln!(
+                        md,
+                        "![{} {} s {}]({})",
+                        r.model.name(),
+                        t,
+                        view.name(),
+                        p.display()
+                    );
+                }
+            }
+        }
+    }
+    Ok(md)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The roof height formula meets the mesh: apex, base edges, and a face's plane through the
+    /// apex and its base edge.
+    #[test]
+    fn roof_matches_the_mesh() {
+        assert_eq!(roof(0.0, 0.0), APEX);
+        assert!(roof(HALF_X, 0.05).abs() < 1e-12);
+        // midpoint of the +x face's triangle (apex, (0.22, -0.14), (0.22, 0.14)) lies on it
+        let c = (DVec3::new(0.0, 0.0, APEX)
+            + DVec3::new(HALF_X, -HALF_Y, 0.0)
+            + DVec3::new(HALF_X, HALF_Y, 0.0))
+            / 3.0;
+        assert!((roof(c.x, c.y) - c.z).abs() < 1e-12);
+        assert_eq!(face_of(c.x, c.y), 0);
+        let s: f64 = area_shares().iter().sum();
+        assert!((s - 1.0).abs() < 1e-12);
+    }
+}
