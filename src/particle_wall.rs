@@ -7,8 +7,11 @@
 //! - pressure     the same pair term as the fluid with the boundary particle at the mirror state
 //!   (p_b = p_i, rho_b = rho0), so for `PressureTerms::Consistent` the gradient of the density
 //!   term above: -(p_i / rho_i^2) rho0 sum_b V_b grad W_ib (Akinci eq. 10),
-//! - friction     the fluid's viscosity term with v_b = 0: mu sum_b V_b (0 - v_i) / rho_i lap W_ib
-//!   (normal component only on free-slip walls, along the sampled triangle's normal).
+//! - friction     the fluid's viscosity term with v_b = 0: mu sum_b V_b (0 - v_i) / rho_i lap W_ib,
+//!   plus the fluid's artificial viscosity on approaching pairs, which is Akinci's friction
+//!   term (eq. 11-13: Pi_ib from alpha h c / rho); without it impacts on a particle wall are
+//!   elastic, as its pressure force is conservative (normal components only on free-slip
+//!   walls, along the sampled triangle's normal).
 //!
 //! The kernels are the fluid's; the boundary particles never move, so their neighbour grid is
 //! built once: a hash of cells of size h holding index ranges of the cell-sorted particles.
@@ -140,6 +143,7 @@ impl ParticleWall {
         let (x, v, p, rho) = fluid;
         let h2 = params.h * params.h;
         let consistent = params.pressure_terms == PressureTerms::Consistent;
+        let av = params.artificial_viscosity;
         let mut a = Vec3A::ZERO;
         self.for_each_near(x, |b| {
             let r_vec = x - self.pos[b];
@@ -157,11 +161,19 @@ impl ParticleWall {
                     // eq. 6 with p_b = p_i, rho_b = rho0: -(p_i V_b / rho_i) grad W_spiky
                     p * vol / rho * kernels.spiky.magnitude(r) / r
                 };
-            let rel = match slip {
-                Slip::NoSlip => v,
-                Slip::FreeSlip => self.normal[b] * v.dot(self.normal[b]),
-            };
+            let nb = self.normal[b];
+            let tangential_too = slip == Slip::NoSlip;
+            let rel = if tangential_too { v } else { nb * v.dot(nb) };
             a -= rel * (params.mu * vol / rho * kernels.visc.lap(r));
+            // Akinci's friction: the fluid's own artificial viscosity on approaching pairs,
+            // with m_b = rho0 V_b and rho_b = rho0 (normal part only on free-slip walls).
+            let approach = v.dot(r_vec);
+            if av > 0.0 && approach < 0.0 {
+                let mu_ib = params.h * approach / (r2 + 0.01 * h2);
+                let pi_ib = -av * params.sound_speed * mu_ib / (0.5 * (rho + params.rho0));
+                let f = r_vec * (params.rho0 * vol * pi_ib * kernels.spiky.magnitude(r) / r);
+                a += if tangential_too { f } else { nb * f.dot(nb) };
+            }
         });
         a
     }

@@ -101,6 +101,8 @@ pub struct SlopeResult {
     /// deviation over the patches, averaged over the window's frames (m).
     pub bottom_height: (f64, f64),
     pub guard_crossings: u64,
+    /// Most particles inside the ramp in any frame (winding number of the original mesh).
+    pub inside_walls: usize,
 }
 
 impl SlopeResult {
@@ -169,6 +171,7 @@ pub fn measure(ramp: Ramp, model: WallModel, radius: f64, dir: &Path) -> Result<
             heights.iter().map(|h| h.1).sum::<f64>() / k,
         ),
         guard_crossings: res.summary.guard_crossing_corrections,
+        inside_walls: res.summary.particles_inside_walls,
     })
 }
 

@@ -1,8 +1,9 @@
 //! The seed paper's Fig. 8 (SPEC sec. 10): water dropped on the apex of a 4-triangle mountain,
 //! with both wall models. Pictures at 0.68 s and 0.83 s (side and top); measured at those times:
 //! the fraction of the water still on the slopes, its mean speed down the slope, and at the end
-//! how the water that left the roof splits between the four faces (by the face whose sector of
-//! the footprint it is in), against the faces' share of the roof's area.
+//! how the water that left the roof splits between the four faces (by the face each particle
+//! was last over), against where a vertical drop of the block lands: the block's footprint
+//! divided by the ridges (a symmetric drop must split symmetrically, + and - faces alike).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -73,8 +74,13 @@ pub struct MountainResult {
     pub particles: usize,
     /// At each of `TIMES`: (fraction on the slopes, mean speed down the slope of those, m/s).
     pub on_slopes: Vec<(f64, f64)>,
-    /// At the end: share per face of the water that is off the roof.
+    /// At the end, of the water that has left the roof: the share per face it left over.
     pub split: [f64; 4],
+    /// The expected split of a symmetric vertical drop: the share of the initial particles
+    /// over each face's sector of the footprint (where each would land falling straight down).
+    pub landing: [f64; 4],
+    /// Fraction of all particles that have been on the roof and left it by the end.
+    pub left_roof: f64,
     pub guard_crossings: u64,
     pub inside_walls: usize,
 }
@@ -124,22 +130,41 @@ pub fn measure(model: WallModel, radius: f64, duration: f64, dir: &Path) -> Resu
         .filter(|&&t| t <= duration + 1e-9)
         .map(|&t| on_slopes(frame_at(t), band))
         .collect();
+    // The face each particle was last over while on the roof; counted once it is off the roof.
+    let mut last_face = vec![None; res.frames[0].particles.len()];
+    for f in &res.frames {
+        for p in &f.particles {
+            let [x, y, z] = p.pos.map(f64::from);
+            let above = z - roof(x, y);
+            if x.abs() < HALF_X && y.abs() < HALF_Y && above > 0.0 && above < band {
+                last_face[p.id as usize] = Some(face_of(x, y));
+            }
+        }
+    }
     let last = res.frames.last().expect("frame 0 exists");
     let mut split = [0.0; 4];
-    let mut off = 0.0;
     for p in &last.particles {
         let [x, y, z] = p.pos.map(f64::from);
         let on_roof = x.abs() < HALF_X && y.abs() < HALF_Y && z > roof(x, y);
-        if !on_roof {
-            split[face_of(x, y)] += 1.0;
-            off += 1.0;
+        if let (false, Some(face)) = (on_roof, last_face[p.id as usize]) {
+            split[face] += 1.0;
         }
     }
+    let left: f64 = split.iter().sum();
+    // A vertical drop lands on the face under it: the share of the initial particles over each
+    // face's sector of the footprint.
+    let mut under = [0.0; 4];
+    for p in &res.frames[0].particles {
+        under[face_of(p.pos[0] as f64, p.pos[1] as f64)] += 1.0;
+    }
+    let n0 = res.frames[0].particles.len().max(1) as f64;
     Ok(MountainResult {
         model,
         particles: res.summary.particles,
         on_slopes: on,
-        split: split.map(|s| s / f64::max(off, 1.0)),
+        split: split.map(|s| s / left.max(1.0)),
+        landing: under.map(|u| u / n0),
+        left_roof: left / n0,
         guard_crossings: res.summary.guard_crossing_corrections,
         inside_walls: res.summary.particles_inside_walls,
     })
@@ -155,7 +180,7 @@ pub fn report(out: &Path) -> Result<String> {
     }
     let mut md = String::new();
     let _ = writeln!(md, "# Mountain (the seed paper's Fig. 8)\n");
-    let _ = writeln!(md, "A 6 cm water cube (r = {radius} m) dropped 1 cm above the apex of the 4-triangle roof (0.44 x 0.28 x 0.08 m, an open shell), a box tank below. \"On the slopes\": over the footprint, above the roof and within 2h of it; speed: mean velocity component down the face each particle is over. Split: at {duration} s, the water off the roof by the face whose sector of the footprint it lies in.\n");
+    let _ = writeln!(md, "A 6 cm water cube (r = {radius} m) dropped 1 cm above the apex of the 4-triangle roof (0.44 x 0.28 x 0.08 m, an open shell), a box tank below. \"On the slopes\": over the footprint, above the roof and within 2h of it; speed: mean velocity component down the face each particle is over. Split: at {duration} s, the water that has left the roof, by the face it was last over; expected: the block's footprint divided by the ridges (where a vertical drop lands).\n");
     let mut rows = Vec::new();
     for r in &results {
         for (k, &(frac, speed)) in r.on_slopes.iter().enumerate() {
@@ -176,16 +201,21 @@ pub fn report(out: &Path) -> Result<String> {
         ],
         &rows,
     );
-    let shares = area_shares();
-    let mut rows = vec![{
-        let mut r = vec!["roof area".to_string()];
-        r.extend(shares.iter().map(|s| format!("{:.1} %", 100.0 * s)));
-        r.extend(["".into(), "".into(), "".into()]);
-        r
-    }];
+    let pct = |v: &[f64; 4]| v.map(|s| format!("{:.1} %", 100.0 * s));
+    let mut rows = Vec::new();
+    for (label, v) in [
+        ("roof area", area_shares()),
+        ("drop footprint (expected)", results[0].landing),
+    ] {
+        let mut r = vec![label.to_string()];
+        r.extend(pct(&v));
+        r.extend(["".into(), "".into(), "".into(), "".into()]);
+        rows.push(r);
+    }
     for r in &results {
         let mut row = vec![r.model.name().to_string()];
-        row.extend(r.split.iter().map(|s| format!("{:.1} %", 100.0 * s)));
+        row.extend(pct(&r.split));
+        row.push(format!("{:.1} %", 100.0 * r.left_roof));
         row.push(r.particles.to_string());
         row.push(r.guard_crossings.to_string());
         row.push(r.inside_walls.to_string());
@@ -194,7 +224,12 @@ pub fn report(out: &Path) -> Result<String> {
     let _ = writeln!(md, "\nSplit of the water that left the roof, by face:\n");
     let mut header = vec![""];
     header.extend(FACES);
-    header.extend(["particles", "guard crossings", "inside walls"]);
+    header.extend([
+        "left the roof",
+        "particles",
+        "guard crossings",
+        "inside walls",
+    ]);
     md += &table(&header, &rows);
     let _ = writeln!(md);
     for r in &results {
