@@ -682,6 +682,10 @@ fn container_box_voxels_carry_the_plane_of_their_nearest_feature() {
         }
     }
     assert_eq!(edges.len(), 18);
+    // The face diagonals are not features: a voxel holding only a diagonal is a face voxel, and
+    // one holding a diagonal and a box edge carries the box edge's plane.
+    edges.retain(|[p, q]| (0..3).filter(|&i| p[i] != q[i]).count() == 1);
+    assert_eq!(edges.len(), 12);
     // Unit normal pointing into the box, along the given axes, at a point `p` on its surface.
     let inward = |p: DVec3, axes: [bool; 3]| {
         let mut n = DVec3::ZERO;
@@ -711,14 +715,9 @@ fn container_box_voxels_carry_the_plane_of_their_nearest_feature() {
                         .total_cmp(&point_segment_distance(centre, y[0], y[1]))
                 })
             {
+                // Box edge, concave (phi = 3 pi / 2): plane ka cos(3 pi / 4) into the wall.
                 let varies = [0, 1, 2].map(|i| p[i] != q[i]);
-                if varies.iter().filter(|&&v| v).count() == 1 {
-                    // Box edge, concave (phi = 3 pi / 2): plane ka cos(3 pi / 4) into the wall.
-                    (1, p, inward(p, varies.map(|v| !v)), -ka / 2f64.sqrt())
-                } else {
-                    // Face diagonal: flat, the face plane.
-                    (1, p, inward(p, varies.map(|v| !v)), 0.0)
-                }
+                (1, p, inward(p, varies.map(|v| !v)), -ka / 2f64.sqrt())
             } else {
                 // Face: the one box face within half a cell of the centre.
                 let (axis, bound) = (0..3)
@@ -1215,4 +1214,99 @@ fn obj_stl_and_ply_cubes_load_to_the_same_closed_mesh() {
         assert!(Topology::build(&mesh, "cube").unwrap().is_closed());
         assert_eq!(canonical_triangles(&mesh), expected, "{path:?}");
     }
+}
+
+/// Midpoint subdivision, sharing each edge's midpoint between its two triangles.
+fn subdivided(mesh: &TriMesh) -> TriMesh {
+    let mut vertices = mesh.vertices.clone();
+    let mut midpoints = std::collections::HashMap::new();
+    let mut midpoint = |a: u32, b: u32| {
+        *midpoints.entry((a.min(b), a.max(b))).or_insert_with(|| {
+            vertices.push(0.5 * (mesh.vertices[a as usize] + mesh.vertices[b as usize]));
+            vertices.len() as u32 - 1
+        })
+    };
+    let mut triangles = Vec::new();
+    for &[a, b, c] in &mesh.triangles {
+        let (ab, bc, ca) = (midpoint(a, b), midpoint(b, c), midpoint(c, a));
+        triangles.extend([[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]);
+    }
+    TriMesh {
+        vertices,
+        triangles,
+    }
+}
+
+/// Vertices inside flat faces or on straight creases, and triangulation diagonals, are not
+/// features: with a finely triangulated box, vertex planes appear only at the 8 corners, edge
+/// planes only on the 12 box edges, and every voxel on a box edge (away from corners) carries
+/// an edge plane.
+#[test]
+fn only_real_corners_and_creases_are_voxel_features() {
+    let (lo, hi) = (
+        DVec3::new(0.013, 0.021, 0.005),
+        DVec3::new(0.213, 0.181, 0.145),
+    );
+    let mesh = subdivided(&subdivided(&TriMesh::from_box(lo, hi)));
+    let a = 0.02;
+    let boundary =
+        DiscreteBoundary::build(&mesh, WallKind::Container, a, 0.5, 3.0 * a, "box").unwrap();
+    let topology = boundary.topology();
+    let on_bounds = |p: DVec3| {
+        (0..3)
+            .filter(|&i| (p[i] - lo[i]).abs() < 1e-12 || (p[i] - hi[i]).abs() < 1e-12)
+            .count()
+    };
+    let mut edge_voxels = 0;
+    for voxel in boundary.voxels() {
+        let (min, max) = (voxel.cell.as_dvec3() * a, (voxel.cell + 1).as_dvec3() * a);
+        // The box edges and corners this cell holds, from the box itself.
+        let corner_inside = (0..8).any(|c| {
+            let p = DVec3::new(
+                if c & 1 == 0 { lo.x } else { hi.x },
+                if c & 2 == 0 { lo.y } else { hi.y },
+                if c & 4 == 0 { lo.z } else { hi.z },
+            );
+            p.cmpge(min).all() && p.cmple(max).all()
+        });
+        let holds_box_edge = (0..3).any(|axis| {
+            let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+            [lo[u], hi[u]].iter().any(|&pu| {
+                [lo[v], hi[v]].iter().any(|&pv| {
+                    (min[u]..=max[u]).contains(&pu)
+                        && (min[v]..=max[v]).contains(&pv)
+                        && min[axis] <= hi[axis]
+                        && max[axis] >= lo[axis]
+                })
+            })
+        });
+        match voxel.feature {
+            polywall::wall::Feature::Vertex(v) => {
+                assert_eq!(
+                    on_bounds(mesh.vertices[v as usize]),
+                    3,
+                    "cell {:?}",
+                    voxel.cell
+                )
+            }
+            polywall::wall::Feature::Edge(e) => {
+                edge_voxels += 1;
+                let [p, q] = topology.edges()[e as usize]
+                    .vertices
+                    .map(|v| mesh.vertices[v as usize]);
+                assert!(
+                    on_bounds(p) >= 2 && on_bounds(q) >= 2,
+                    "cell {:?}: edge {p} {q} is not on a box edge",
+                    voxel.cell
+                );
+                assert!(!corner_inside, "cell {:?}", voxel.cell);
+            }
+            polywall::wall::Feature::Face(_) => assert!(
+                !holds_box_edge && !corner_inside,
+                "cell {:?} holds a box edge or corner but carries a face plane",
+                voxel.cell
+            ),
+        }
+    }
+    assert!(edge_voxels > 50, "{edge_voxels}");
 }

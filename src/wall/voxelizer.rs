@@ -89,10 +89,15 @@ pub const CELL_WIDENING: f64 = 1e-9;
 /// must be packable (see [`cell_key`]); the caller checks the mesh extent.
 ///
 /// Each voxel gets one plane, chosen by what the (closed) cell contains:
-/// 1. mesh vertices: the vertex plane of the vertex nearest the cell centre;
-/// 2. else mesh edges passing through it: the edge plane of the edge nearest the centre
+/// 1. mesh corners: the vertex plane of the corner nearest the cell centre;
+/// 2. else mesh creases passing through it: the edge plane of the crease nearest the centre
 ///    (point-segment distance);
 /// 3. else the face plane of the overlapping triangle nearest the centre.
+///
+/// Only real features count: a crease is a border edge or one whose faces are not coplanar (a
+/// flat triangulation diagonal is not), a corner is a border vertex or one whose faces have
+/// three or more distinct normals (a vertex inside a flat face or on a straight crease is not).
+/// Otherwise a diagonal or a mid-crease vertex nearer the centre would hide a real crease.
 ///
 /// Equal distances go to the lowest vertex, edge or triangle index. With `shell`, face and
 /// interior edge and vertex planes are two-sided; border (knife) planes never are.
@@ -181,13 +186,15 @@ fn nearest_feature(
         .flat_map(|&t| mesh.triangles[t as usize])
         .map(|v| (mesh.vertices[v as usize], v))
         .filter(|&(p, _)| inside(p))
-        .map(|(p, v)| (p.distance_squared(centre), v));
+        .map(|(p, v)| (p.distance_squared(centre), v))
+        .filter(|&(_, v)| is_corner(mesh, topology, v));
     if let Some(v) = nearest_index(vertices) {
         return Feature::Vertex(v);
     }
     let edges = triangles
         .iter()
         .flat_map(|&t| topology.triangle_edges(t))
+        .filter(|&e| is_crease(mesh, topology, e))
         .filter_map(|e| {
             let [p, q] = topology.edges()[e as usize]
                 .vertices
@@ -202,6 +209,35 @@ fn nearest_feature(
         .iter()
         .map(|&t| (point_triangle_distance_squared(centre, &mesh.corners(t)), t));
     Feature::Face(nearest_index(faces).expect("a voxel overlaps at least one triangle"))
+}
+
+/// Faces whose unit normals agree this closely count as coplanar.
+const COPLANAR_DOT: f64 = 1.0 - 1e-9;
+
+fn is_crease(mesh: &TriMesh, topology: &Topology, e: u32) -> bool {
+    let edge = &topology.edges()[e as usize];
+    edge.second.is_none_or(|second| {
+        let n = |t: u32| mesh.triangle_normal(t);
+        n(edge.first.triangle).dot(n(second.triangle)) < COPLANAR_DOT
+    })
+}
+
+fn is_corner(mesh: &TriMesh, topology: &Topology, v: u32) -> bool {
+    let fan = topology.fan(v);
+    if fan.is_border {
+        return true;
+    }
+    let mut distinct: Vec<DVec3> = Vec::with_capacity(3);
+    for &t in fan.triangles {
+        let n = mesh.triangle_normal(t);
+        if distinct.iter().all(|m| m.dot(n) < COPLANAR_DOT) {
+            distinct.push(n);
+            if distinct.len() == 3 {
+                return true;
+            }
+        }
+    }
+    false
 }
 
 /// Index of the smallest (distance, index) pair: equal distances go to the lowest index.
