@@ -13,7 +13,7 @@ use glam::DVec3;
 
 use super::{shipped_scene, simulate, table, WallModel};
 use crate::io::Frame;
-use crate::render::{render_run, FrameSelection, View};
+use crate::render::{render_run, stack_images, FrameSelection, View};
 use crate::scene::Scene;
 
 const SCENE: &str = include_str!("../../examples/mountain/scene.toml");
@@ -232,6 +232,24 @@ pub fn report(out: &Path) -> Result<String> {
     ]);
     md += &table(&header, &rows);
     let _ = writeln!(md);
+    // The paper's Fig. 8 side by side: both models at 0.68 s from the side.
+    let mut fig = Vec::new();
+    for r in &results {
+        let dir = out.join(r.model.name());
+        let n = (TIMES[0] * FRAME_RATE).round() as usize;
+        fig.extend(render_run(
+            &dir,
+            FrameSelection::One(n),
+            View::Side,
+            &dir.join("render"),
+        )?);
+    }
+    stack_images(&fig, &out.join("fig8_side.png"))?;
+    let _ = writeln!(
+        md,
+        "![reconstructed (top) and particle walls (bottom) at {} s](fig8_side.png)\n",
+        TIMES[0]
+    );
     for r in &results {
         let dir = out.join(r.model.name());
         for t in TIMES {

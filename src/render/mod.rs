@@ -463,3 +463,29 @@ pub fn render_run(
         })
         .collect()
 }
+
+/// Stacks PNG images top to bottom into one (for side-by-side comparisons in reports).
+pub fn stack_images(parts: &[PathBuf], out: &Path) -> Result<()> {
+    let images = parts
+        .iter()
+        .map(|p| Pixmap::load_png(p).with_context(|| format!("cannot read {}", p.display())))
+        .collect::<Result<Vec<_>>>()?;
+    let width = images.iter().map(Pixmap::width).max().unwrap_or(1);
+    let height = images.iter().map(Pixmap::height).sum::<u32>().max(1);
+    let mut canvas = Pixmap::new(width, height).context("image too large")?;
+    let mut y = 0;
+    for img in &images {
+        canvas.draw_pixmap(
+            0,
+            y as i32,
+            img.as_ref(),
+            &tiny_skia::PixmapPaint::default(),
+            Transform::identity(),
+            None,
+        );
+        y += img.height();
+    }
+    canvas
+        .save_png(out)
+        .with_context(|| format!("cannot write {}", out.display()))
+}
