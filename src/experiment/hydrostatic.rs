@@ -25,6 +25,8 @@ pub struct Profile {
     pub bins: Vec<(f64, f64, usize)>,
     /// Mean error of the particles farther than h from every wall.
     pub bulk: f64,
+    /// Motions the exact crossing test had to stop (the particle walls' safety net).
+    pub guard_crossings: u64,
 }
 
 pub fn scene(model: WallModel, duration: f64, base: &Path) -> Result<Scene> {
@@ -82,6 +84,7 @@ pub fn measure(model: WallModel, duration: f64, dir: &Path) -> Result<Profile> {
             .map(|(k, &(s, n))| (k as f64 + 0.5, s / n.max(1) as f64, n))
             .collect(),
         bulk: bulk.0 / bulk.1.max(1) as f64,
+        guard_crossings: res.summary.guard_crossing_corrections,
     })
 }
 
@@ -110,7 +113,10 @@ pub fn report(out: &Path) -> Result<String> {
             p.model.name().to_string(),
             "> h (bulk)".into(),
             format!("{:+.3} %", 100.0 * p.bulk),
-            format!("{} particles", p.particles),
+            format!(
+                "{} particles, {} guard crossings",
+                p.particles, p.guard_crossings
+            ),
         ]);
     }
     md += &table(&["wall", "distance / r", "rho/rho0 - 1", "samples"], &rows);
