@@ -121,6 +121,17 @@ impl RunImages {
         })
     }
 
+    /// The walls' boundary model, or "mixed".
+    fn wall_models(&self) -> &str {
+        let mut models = self.walls.walls.iter().map(|w| w.boundary.as_str());
+        let first = models.next().unwrap_or("none");
+        if models.all(|m| m == first) {
+            first
+        } else {
+            "mixed"
+        }
+    }
+
     pub fn frame_count(&self) -> usize {
         self.frames.len()
     }
@@ -233,10 +244,11 @@ impl RunImages {
         }
         let ink = Color::from_rgba8(20, 20, 30, 255);
         let label = format!(
-            "t = {:.3} s   {}   {} particles",
+            "t = {:.3} s  {}  {} particles  walls: {}",
             frame.time,
             view.name(),
-            frame.particles.len()
+            frame.particles.len(),
+            self.wall_models()
         );
         draw_text(&mut pixmap, MARGIN * 0.5, MARGIN * 0.5, 2.0, &label, ink);
         draw_colour_bar(&mut pixmap, self.max_speed, ink);
