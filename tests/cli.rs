@@ -142,3 +142,48 @@ fn rejects_a_missing_and_a_non_manifold_mesh() {
         "{err}"
     );
 }
+
+/// `render` draws a frame: a PNG of the fixed width, with particle colour where the block is
+/// (seen from the top, the block fills the tank's left half) and the background far from it;
+/// a missing run directory is one clear error.
+#[test]
+fn renders_a_frame_and_rejects_a_missing_run() {
+    let dir = temp_dir("render");
+    let (ok, err) = run_scene(&dir, SMALL);
+    assert!(ok, "{err}");
+    let out = polywall()
+        .args(["render", "--frame", "0", "--view", "top"])
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let png = dir.join("out/render/top_00000.png");
+    let img = tiny_skia::Pixmap::load_png(&png).unwrap();
+    assert_eq!(img.width(), 960);
+    // the tank spans x 0..0.2 over the drawing area; the block covers x 0..0.1, y 0..0.1 of the
+    // tank's 0..0.1 in y: sample a point at x = 0.05 (a quarter across) and at x = 0.175
+    let plot_left = 24.0;
+    let plot_width = 960.0 - 130.0 - 48.0;
+    let px = |x: f32| (plot_left + x / 0.2 * plot_width) as u32;
+    let row = img.height() / 2 + 12;
+    let colour = |x: u32| img.pixel(x, row).unwrap();
+    let background = colour(px(0.175));
+    let fluid = colour(px(0.05));
+    assert!(
+        (background.red(), background.green(), background.blue())
+            != (fluid.red(), fluid.green(), fluid.blue()),
+        "{background:?} vs {fluid:?}"
+    );
+    let out = polywall()
+        .args(["render"])
+        .arg(dir.join("nowhere"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("nowhere"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+}
