@@ -371,4 +371,50 @@ mod tests {
         let rho = mass * fluid + wall.density(x.as_vec3a(), &k, 1000.0) as f64;
         assert!((rho / 1000.0 - 1.0).abs() < 0.01, "{rho}");
     }
+
+    fn params(h: f32) -> Params {
+        Params {
+            radius: 0.25 * h,
+            h,
+            mass: 1.0,
+            rho0: 1000.0,
+            mu: 0.01,
+            sound_speed: 20.0,
+            gravity: Vec3A::ZERO,
+            cfl: 0.4,
+            fixed_dt: None,
+            wall_gap: 0.25 * h,
+            artificial_viscosity: 0.02,
+            pressure_terms: PressureTerms::Consistent,
+        }
+    }
+
+    /// Over a large sheet the pressure acceleration is the gradient of the wall density
+    /// rho0 (1 - (d/h)^2)^4: -(p/rho^2) dF/dd along the normal, no tangential part; and on a
+    /// free-slip sheet a particle sliding along it feels no tangential force at all.
+    #[test]
+    fn pressure_is_the_density_gradient_and_free_slip_has_no_drag() {
+        let s = 0.0025;
+        let h = 4.0 * s as f32;
+        let k = Kernels::new(h);
+        let wall = ParticleWall::sample(&square(0.2), s, &k);
+        let prm = params(h);
+        let d = 0.5 * h;
+        let x = Vec3A::new(0.1, 0.1, d);
+        let (p, rho) = (2000.0, 1000.0);
+        let a = wall.acceleration((x, Vec3A::ZERO, p, rho), &prm, &k, Slip::NoSlip);
+        let q = 1.0 - (d / h).powi(2);
+        let expected = p / (rho * rho) * 1000.0 * 8.0 * d / (h * h) * q.powi(3);
+        assert!((a.z / expected - 1.0).abs() < 0.01, "{} vs {expected}", a.z);
+        assert!(a.x.abs().max(a.y.abs()) < 1e-3 * a.z, "{a}");
+        let sliding = Vec3A::new(0.5, 0.2, -0.1);
+        let free = wall.acceleration((x, sliding, 0.0, rho), &prm, &k, Slip::FreeSlip);
+        assert!(free.x.abs().max(free.y.abs()) < 1e-6, "{free}");
+        assert!(free.z > 0.0, "approaching: pushed back, {free}");
+        let stuck = wall.acceleration((x, sliding, 0.0, rho), &prm, &k, Slip::NoSlip);
+        assert!(
+            stuck.x < 0.0 && stuck.y < 0.0,
+            "no-slip friction opposes sliding: {stuck}"
+        );
+    }
 }
