@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 
 use polywall::experiment::{hydrostatic, inclined_plane, mountain, WallModel};
+use polywall::scene::SlipSpec;
 
 fn temp_dir(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("polywall_exp_{name}_{}", std::process::id()))
@@ -18,6 +19,7 @@ fn reconstructed_slope_acceleration_is_g_sin_theta() {
     let ramp = inclined_plane::Ramp {
         theta_deg: 20.0,
         phi_deg: 17.0,
+        slip: SlipSpec::FreeSlip,
     };
     for model in WallModel::BOTH {
         let dir = temp_dir(&format!("slope_{}", model.name()));

@@ -15,7 +15,7 @@ use super::{fit_slope, shipped_scene, simulate, table, WallModel};
 use crate::io::Frame;
 use crate::render::plot::{LinePlot, Series, PALETTE};
 use crate::render::{render_run, FrameSelection, View};
-use crate::scene::Scene;
+use crate::scene::{Scene, SlipSpec};
 
 const SCENE: &str = include_str!("../../examples/inclined_plane/scene.toml");
 
@@ -32,6 +32,8 @@ const BLOCK_HEIGHT: f64 = 0.04;
 pub struct Ramp {
     pub theta_deg: f64,
     pub phi_deg: f64,
+    /// Free slip (the experiment) or no slip (shown for comparison: no analytic answer).
+    pub slip: SlipSpec,
 }
 
 impl Ramp {
@@ -61,6 +63,7 @@ impl Ramp {
         scene.simulation.particle_radius = radius;
         let wall = &mut scene.wall[0];
         wall.rotate_deg = [0.0, self.theta_deg, self.phi_deg];
+        wall.slip = self.slip;
         model.apply(&mut scene);
         let (lo, hi) = self.block();
         let block = &mut scene.fluid_block[0];
@@ -204,11 +207,22 @@ pub fn report(out: &Path) -> Result<String> {
                 let ramp = Ramp {
                     theta_deg: theta,
                     phi_deg: phi,
+                    slip: SlipSpec::FreeSlip,
                 };
                 let dir = out.join(format!("theta{theta}_phi{phi}_{}", model.name()));
                 results.push(measure(ramp, model, radius, &dir)?);
             }
         }
+    }
+    let mut no_slip = Vec::new();
+    for model in WallModel::BOTH {
+        let ramp = Ramp {
+            theta_deg: 20.0,
+            phi_deg: 17.0,
+            slip: SlipSpec::NoSlip,
+        };
+        let dir = out.join(format!("theta20_phi17_no-slip_{}", model.name()));
+        no_slip.push(measure(ramp, model, radius, &dir)?);
     }
     let mut md = String::new();
     let _ = writeln!(
@@ -249,6 +263,29 @@ pub fn report(out: &Path) -> Result<String> {
             "window (s)",
             "bottom height / r",
             "height spread / r",
+            "guard crossings",
+        ],
+        &rows,
+    );
+    let _ = writeln!(md, "\nFor comparison, the same ramp with `slip = \"no-slip\"` (theta 20 deg, phi 17 deg; no analytic value: the wall's friction slows the block):\n");
+    let rows: Vec<Vec<String>> = no_slip
+        .iter()
+        .map(|r| {
+            vec![
+                r.model.name().into(),
+                format!("{:.4}", r.acceleration),
+                format!("{:+.1} %", 100.0 * r.relative_error()),
+                format!("{:.3}-{:.3}", r.window.0, r.window.1),
+                r.guard_crossings.to_string(),
+            ]
+        })
+        .collect();
+    md += &table(
+        &[
+            "wall (no slip)",
+            "measured (m/s^2)",
+            "vs g sin theta",
+            "window (s)",
             "guard crossings",
         ],
         &rows,
@@ -316,6 +353,7 @@ mod tests {
         let ramp = Ramp {
             theta_deg: 20.0,
             phi_deg: 17.0,
+            slip: SlipSpec::FreeSlip,
         };
         let shipped = shipped_scene(SCENE, Path::new(".")).unwrap();
         let built = ramp
