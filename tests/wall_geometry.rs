@@ -1310,3 +1310,65 @@ fn only_real_corners_and_creases_are_voxel_features() {
     }
     assert!(edge_voxels > 50, "{edge_voxels}");
 }
+
+/// The footprint-grid ray test agrees with the generalized winding number, including rays that
+/// run exactly through the mesh's edges and vertices (lattice points over a subdivided box, whose
+/// vertices and diagonals sit on the same lattice) and random points about a sphere and a
+/// rotated box.
+#[test]
+fn ray_inside_test_agrees_with_the_winding_number() {
+    use polywall::wall::inside::InsideTest;
+    let mut rng = StdRng::seed_from_u64(11);
+    let (lo, hi) = (DVec3::ZERO, DVec3::new(1.0, 1.0, 1.0));
+    let lattice_box = subdivided(&subdivided(&TriMesh::from_box(lo, hi)));
+    let sphere = icosphere(DVec3::new(0.3, -0.2, 0.1), 0.7, 3);
+    let tilted = rotated_box(
+        DVec3::new(-0.4, -0.3, -0.2),
+        DVec3::new(0.5, 0.2, 0.3),
+        DVec3::new(20.0, 35.0, 50.0),
+        DVec3::new(0.1, 0.0, -0.1),
+    );
+    let mut degenerate = 0;
+    for (mesh, lattice) in [(&lattice_box, true), (&sphere, false), (&tilted, false)] {
+        let test = InsideTest::new(mesh);
+        let points: Vec<DVec3> = if lattice {
+            // x, y on the quarter lattice of the box's vertices (rays through vertices and
+            // along edges and diagonals), z off the faces
+            let steps = [-0.25, 0.0, 0.125, 0.25, 0.375, 0.5, 0.75, 1.0, 1.25];
+            let zs = [-0.3, 0.1, 0.3, 0.6, 0.9, 1.4];
+            let mut p = Vec::new();
+            for &x in &steps {
+                for &y in &steps {
+                    for &z in &zs {
+                        p.push(DVec3::new(x, y, z));
+                    }
+                }
+            }
+            p
+        } else {
+            (0..3000)
+                .map(|_| random_in(&mut rng, DVec3::splat(-1.2), DVec3::splat(1.2)))
+                .collect()
+        };
+        for p in points {
+            let on_box_face = |i: usize| {
+                (p[i] == 0.0 || p[i] == 1.0) && (0..3).all(|k| (0.0..=1.0).contains(&p[k]))
+            };
+            let reference = mesh.winding_number(p);
+            if (lattice && (on_box_face(0) || on_box_face(1)))
+                || (reference - reference.round()).abs() > 1e-6
+            {
+                continue; // on the surface: either answer is right
+            }
+            if lattice && (p.x.fract() * 8.0).fract() == 0.0 && (0.0..=1.0).contains(&p.x) {
+                degenerate += 1;
+            }
+            assert_eq!(
+                test.winding_number(p),
+                reference.round() as i32,
+                "point {p} (winding number {reference})"
+            );
+        }
+    }
+    assert!(degenerate > 100, "{degenerate}");
+}

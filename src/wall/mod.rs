@@ -1,11 +1,12 @@
 //! Walls: triangle meshes turned into a *discrete boundary* — a thin shell of voxels, each carrying
 //! the local approximating plane <n, r, d> — plus the analytic wall weights (SPEC sec. 3-6).
 //!
-//! Layout: `mesh` (loading, transforms, winding number), `topology` (edge adjacency, one-rings,
-//! validation), `planes` (face / edge / vertex planes, sec. 5), `voxelizer` (exact triangle-box
-//! voxelization, per-voxel feature choice), `query` (nearest-voxel lookup, exact segment
-//! crossing), `weights` (F_rho, F_v, F_p of sec. 3).
+//! Layout: `mesh` (loading, transforms, winding number), `inside` (fast exact inside test),
+//! `topology` (edge adjacency, one-rings, validation), `planes` (face / edge / vertex planes,
+//! sec. 5), `voxelizer` (exact triangle-box voxelization, per-voxel feature choice), `query`
+//! (nearest-voxel lookup, exact segment crossing), `weights` (F_rho, F_v, F_p of sec. 3).
 
+pub mod inside;
 pub mod mesh;
 pub mod planes;
 pub mod query;
