@@ -231,12 +231,17 @@ pub fn report(out: &Path) -> Result<String> {
     );
     let _ = writeln!(
         md,
-        "A 6 x 6 x 4 cm block (r = {radius} m) released on the top face of a solid box tilted by theta about y and turned by phi about the vertical (phi = 17 deg lines the slope up with no voxel axis). Acceleration: least-squares slope of the centre-of-mass velocity along the slope, from {T_START} s until the first frame with a particle within h of the face's border. Bottom height: the lowest particle above the face per 2r x 2r patch, mean and standard deviation over the patches (a staircase shows as a large deviation). Guard crossings: motions the exact mesh test had to stop.\n"
+        "A 6 x 6 x 4 cm block (r = {radius} m) released on the top face of a solid box tilted by theta about y and turned by phi about the vertical (phi = 17 deg lines the slope up with no voxel axis). Acceleration: least-squares slope of the centre-of-mass velocity along the slope, from {T_START} s until the first frame with a particle within h of the face's border. Bottom height: the lowest particle above the face per 2r x 2r patch, mean and standard deviation over the patches (a staircase shows as a large deviation). Guard crossings: motions the exact mesh test had to stop. The last two rows repeat the 20 deg / 17 deg ramp with no slip, for comparison: there the wall's friction slows the block and g sin theta is only a reference.\n"
     );
     let rows: Vec<Vec<String>> = results
         .iter()
+        .chain(&no_slip)
         .map(|r| {
             vec![
+                match r.ramp.slip {
+                    SlipSpec::FreeSlip => "free".into(),
+                    SlipSpec::NoSlip => "no (no analytic value)".into(),
+                },
                 format!("{}", r.ramp.theta_deg),
                 format!("{}", r.ramp.phi_deg),
                 r.model.name().into(),
@@ -253,6 +258,7 @@ pub fn report(out: &Path) -> Result<String> {
         .collect();
     md += &table(
         &[
+            "slip",
             "theta (deg)",
             "phi (deg)",
             "wall",
@@ -263,29 +269,6 @@ pub fn report(out: &Path) -> Result<String> {
             "window (s)",
             "bottom height / r",
             "height spread / r",
-            "guard crossings",
-        ],
-        &rows,
-    );
-    let _ = writeln!(md, "\nFor comparison, the same ramp with `slip = \"no-slip\"` (theta 20 deg, phi 17 deg; no analytic value: the wall's friction slows the block):\n");
-    let rows: Vec<Vec<String>> = no_slip
-        .iter()
-        .map(|r| {
-            vec![
-                r.model.name().into(),
-                format!("{:.4}", r.acceleration),
-                format!("{:+.1} %", 100.0 * r.relative_error()),
-                format!("{:.3}-{:.3}", r.window.0, r.window.1),
-                r.guard_crossings.to_string(),
-            ]
-        })
-        .collect();
-    md += &table(
-        &[
-            "wall (no slip)",
-            "measured (m/s^2)",
-            "vs g sin theta",
-            "window (s)",
             "guard crossings",
         ],
         &rows,
