@@ -1,5 +1,5 @@
 //! PNG pictures of a run (`polywall render`): particles as shaded disks coloured by speed, with a
-//! colour bar, the walls' meshes (filled, with their edges), the simulated time in a corner.
+//! colour bar, the walls' meshes (filled, with their creases), the simulated time in a corner.
 //!
 //! Orthographic camera, fixed for the whole run from the bounds of the walls and of frame 0's
 //! particles. Walls come from the run directory: `walls/<i>_<label>.obj` (world space at t = 0)
@@ -19,6 +19,7 @@ use tiny_skia::{
 };
 
 use crate::io::{read_frame, Frame};
+use crate::wall::topology::Topology;
 use crate::wall::TriMesh;
 use crate::wall_export::WallsJson;
 use text::{draw_text, text_width};
@@ -60,6 +61,9 @@ pub struct RunImages {
     frames: Vec<PathBuf>,
     walls: WallsJson,
     meshes: Vec<TriMesh>,
+    /// Per wall, per triangle: which of its sides (a b, b c, c a) are creases worth a line
+    /// (a flat triangulation's diagonals are not drawn).
+    creases: Vec<Vec<[bool; 3]>>,
     radius: f64,
     bounds: (DVec3, DVec3),
     /// Upper end of the colour scale (m/s), the same for every frame of the run.
@@ -94,6 +98,16 @@ impl RunImages {
             .iter()
             .map(|w| TriMesh::load(&run_dir.join(&w.mesh)).map_err(anyhow::Error::from))
             .collect::<Result<Vec<_>>>()?;
+        let creases = meshes
+            .iter()
+            .zip(&walls.walls)
+            .map(|(m, w)| {
+                let topology = Topology::build(m, &w.mesh)?;
+                Ok((0..m.triangles.len() as u32)
+                    .map(|t| topology.triangle_edges(t).map(|e| topology.is_crease(m, e)))
+                    .collect())
+            })
+            .collect::<Result<Vec<_>>>()?;
         let first = read_frame(&frames[0])?;
         let mut lo = DVec3::INFINITY;
         let mut hi = DVec3::NEG_INFINITY;
@@ -116,6 +130,7 @@ impl RunImages {
             frames,
             walls,
             meshes,
+            creases,
             bounds: (lo, hi),
             max_speed,
         })
@@ -187,7 +202,7 @@ impl RunImages {
                     items.push((camera.depth(centre), Item::Triangle(placed.len(), t)));
                 }
             }
-            placed.push((vertices, mesh));
+            placed.push((vertices, mesh, &self.creases[w]));
         }
         items.sort_by(|a, b| b.0.total_cmp(&a.0));
 
@@ -212,14 +227,14 @@ impl RunImages {
                     );
                 }
                 Item::Triangle(w, t) => {
-                    let (vertices, mesh) = &placed[w];
+                    let (vertices, mesh, creases) = &placed[w];
                     let c = mesh.triangles[t].map(|k| vertices[k as usize]);
+                    let corners = c.map(|v| camera.project(v));
                     let n = (c[1] - c[0]).cross(c[2] - c[0]).normalize_or_zero();
                     let shade = 0.55 + 0.45 * n.dot(camera.dir).abs();
                     let grey = (200.0 * shade) as u8;
                     let mut pb = PathBuilder::new();
-                    for (k, v) in c.iter().enumerate() {
-                        let (x, y) = camera.project(*v);
+                    for (k, &(x, y)) in corners.iter().enumerate() {
                         if k == 0 {
                             pb.move_to(x, y);
                         } else {
@@ -227,6 +242,12 @@ impl RunImages {
                         }
                     }
                     pb.close();
+                    let mut lines = PathBuilder::new();
+                    for k in (0..3).filter(|&k| creases[t][k]) {
+                        let ((x0, y0), (x1, y1)) = (corners[k], corners[(k + 1) % 3]);
+                        lines.move_to(x0, y0);
+                        lines.line_to(x1, y1);
+                    }
                     if let Some(path) = pb.finish() {
                         let fill =
                             solid(Color::from_rgba8(grey, grey, grey.saturating_add(12), 110));
@@ -237,6 +258,8 @@ impl RunImages {
                             Transform::identity(),
                             None,
                         );
+                    }
+                    if let Some(path) = lines.finish() {
                         pixmap.stroke_path(&path, &edge_paint, &edge, Transform::identity(), None);
                     }
                 }

@@ -8,6 +8,9 @@ use rustc_hash::FxHashMap;
 
 use super::mesh::{MeshError, TriMesh};
 
+/// Faces whose unit normals agree this closely count as coplanar.
+pub const COPLANAR_DOT: f64 = 1.0 - 1e-9;
+
 /// One triangle on one side of an edge.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct EdgeSide {
@@ -83,6 +86,16 @@ impl Topology {
 
     pub fn edges(&self) -> &[Edge] {
         &self.edges
+    }
+
+    /// A border edge, or one whose two faces are not coplanar: a real crease of the surface
+    /// rather than a diagonal of a flat triangulation.
+    pub fn is_crease(&self, mesh: &TriMesh, e: u32) -> bool {
+        let edge = &self.edges[e as usize];
+        edge.second.is_none_or(|second| {
+            let n = |t: u32| mesh.triangle_normal(t);
+            n(edge.first.triangle).dot(n(second.triangle)) < COPLANAR_DOT
+        })
     }
 
     /// Edge ids of triangle `t`'s sides (a, b), (b, c), (c, a).

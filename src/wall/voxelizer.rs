@@ -194,7 +194,7 @@ fn nearest_feature(
     let edges = triangles
         .iter()
         .flat_map(|&t| topology.triangle_edges(t))
-        .filter(|&e| is_crease(mesh, topology, e))
+        .filter(|&e| topology.is_crease(mesh, e))
         .filter_map(|e| {
             let [p, q] = topology.edges()[e as usize]
                 .vertices
@@ -211,17 +211,6 @@ fn nearest_feature(
     Feature::Face(nearest_index(faces).expect("a voxel overlaps at least one triangle"))
 }
 
-/// Faces whose unit normals agree this closely count as coplanar.
-const COPLANAR_DOT: f64 = 1.0 - 1e-9;
-
-fn is_crease(mesh: &TriMesh, topology: &Topology, e: u32) -> bool {
-    let edge = &topology.edges()[e as usize];
-    edge.second.is_none_or(|second| {
-        let n = |t: u32| mesh.triangle_normal(t);
-        n(edge.first.triangle).dot(n(second.triangle)) < COPLANAR_DOT
-    })
-}
-
 fn is_corner(mesh: &TriMesh, topology: &Topology, v: u32) -> bool {
     let fan = topology.fan(v);
     if fan.is_border {
@@ -230,7 +219,10 @@ fn is_corner(mesh: &TriMesh, topology: &Topology, v: u32) -> bool {
     let mut distinct: Vec<DVec3> = Vec::with_capacity(3);
     for &t in fan.triangles {
         let n = mesh.triangle_normal(t);
-        if distinct.iter().all(|m| m.dot(n) < COPLANAR_DOT) {
+        if distinct
+            .iter()
+            .all(|m| m.dot(n) < super::topology::COPLANAR_DOT)
+        {
             distinct.push(n);
             if distinct.len() == 3 {
                 return true;
