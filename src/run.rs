@@ -13,6 +13,7 @@ use serde::Serialize;
 use crate::io::write_frame;
 use crate::setup::Simulation;
 use crate::solver::PhaseTimes;
+use crate::wall_export::WallsJson;
 
 pub struct RunOptions {
     pub out_dir: PathBuf,
@@ -126,7 +127,9 @@ pub fn run(sim: &mut Simulation, opts: &RunOptions) -> Result<Summary> {
     let mut stats = FrameStats::default();
     let mut particle_steps = 0u64;
     let mut frame = 0;
+    let mut walls_json = WallsJson::export_meshes(&opts.out_dir, &sim.walls)?;
     write_frame(&frame_path(&frames_dir, frame), &sim.solver.particles, 0.0)?;
+    walls_json.record(frame, 0.0, &sim.walls);
     stats.record(sim);
 
     let progress = Progress::new(opts.progress, opts.duration);
@@ -139,7 +142,11 @@ pub fn run(sim: &mut Simulation, opts: &RunOptions) -> Result<Summary> {
             let max_dt = (t_frame - sim.solver.time) as f32;
             sim.step(max_dt.max(1e-9));
             particle_steps += n;
-            check_finite(sim)?;
+            if let Err(e) = check_finite(sim) {
+                // the frames written so far stay placeable
+                walls_json.write(&opts.out_dir)?;
+                return Err(e);
+            }
         }
         frame = next;
         write_frame(
@@ -147,6 +154,7 @@ pub fn run(sim: &mut Simulation, opts: &RunOptions) -> Result<Summary> {
             &sim.solver.particles,
             sim.solver.time,
         )?;
+        walls_json.record(frame, sim.solver.time, &sim.walls);
         stats.record(sim);
         progress.update(
             sim.solver.time,
@@ -155,6 +163,7 @@ pub fn run(sim: &mut Simulation, opts: &RunOptions) -> Result<Summary> {
         );
     }
     progress.finish();
+    walls_json.write(&opts.out_dir)?;
 
     let wall_seconds = start.elapsed().as_secs_f64();
     let solver = &sim.solver;

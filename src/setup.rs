@@ -315,6 +315,19 @@ fn too_close(w: &SolverWall, info: &WallInfo, p: Vec3A, gap: f32) -> bool {
 }
 
 impl WallInfo {
+    /// Whether the wall moves during the run.
+    pub fn is_moving(&self) -> bool {
+        false
+    }
+
+    /// The rigid transform from the wall's t = 0 world-space mesh to its pose at `time`.
+    pub fn transform_at(&self, _time: f64) -> crate::wall_export::Transform {
+        crate::wall_export::Transform {
+            translation: [0.0; 3],
+            rotation: [0.0, 0.0, 0.0, 1.0],
+        }
+    }
+
     /// Whether `p` is inside the wall material, by the generalized winding number of the
     /// original mesh: independent of the discrete boundary, so tests can use it as the judge.
     /// A shell has no inside.

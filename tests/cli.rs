@@ -70,6 +70,31 @@ fn runs_a_scene_and_writes_frames_and_summary() {
     assert_eq!(summary["particles"], 125);
     assert_eq!(summary["particles_inside_walls"], 0);
     assert!((summary["simulated_time"].as_f64().unwrap() - 0.05).abs() < 1e-6);
+
+    // walls.json: one wall, its t = 0 mesh loadable, one identity transform per frame
+    let walls: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/walls.json")).unwrap())
+            .unwrap();
+    let wall = &walls["walls"][0];
+    assert_eq!(wall["kind"], "container");
+    assert_eq!(wall["boundary"], "reconstructed");
+    assert_eq!(wall["moving"], false);
+    let mesh = polywall::wall::TriMesh::load(&dir.join("out").join(wall["mesh"].as_str().unwrap()))
+        .unwrap();
+    let (lo, hi) = mesh.bounds();
+    assert!(lo.abs_diff_eq(glam::DVec3::ZERO, 1e-6), "{lo}");
+    assert!(
+        hi.abs_diff_eq(glam::DVec3::new(0.2, 0.1, 0.2), 1e-6),
+        "{hi}"
+    );
+    let frames = walls["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 3);
+    for (f, frame) in frames.iter().enumerate() {
+        assert_eq!(frame["frame"], f);
+        let t = &frame["transforms"][0];
+        assert_eq!(t["rotation"], serde_json::json!([0.0, 0.0, 0.0, 1.0]));
+        assert_eq!(t["translation"], serde_json::json!([0.0, 0.0, 0.0]));
+    }
 }
 
 #[test]
