@@ -1,6 +1,7 @@
 //! polywall: SPH fluid simulation with reconstructed polygon walls (see SPEC.md).
 //!
-//! Where things are: `kernels` (Müller 2003 kernels), `grid` (neighbour search), `solver`
+//! Where things are: `kernels` (Müller 2003 kernels), `motion` (rigid wall
+//! motion: pose and wall velocity), `grid` (neighbour search), `solver`
 //! (WCSPH step and no-penetration guard), `wall` (meshes, topology, voxelizer, plane
 //! reconstruction, wall weights, query), `scene` (scene files), `setup` (scene -> solver),
 //! `run` (time loop, frames, summary), `io` (PLY frames), `wall_export`
@@ -8,6 +9,7 @@
 pub mod grid;
 pub mod io;
 pub mod kernels;
+pub mod motion;
 pub mod run;
 pub mod scene;
 pub mod setup;

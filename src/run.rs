@@ -111,7 +111,7 @@ pub fn count_inside_walls(sim: &Simulation) -> usize {
         .particles
         .pos
         .par_iter()
-        .filter(|&&p| sim.walls.iter().any(|w| w.contains(p)))
+        .filter(|&&p| sim.walls.iter().any(|w| w.contains_at(p, sim.solver.time)))
         .count()
 }
 

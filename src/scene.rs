@@ -191,6 +191,38 @@ pub struct WallSpec {
     pub voxel_size: Auto,
     #[serde(default = "half")]
     pub k: f64,
+    /// Rigid motion (SPEC sec. 7); none = static.
+    pub motion: Option<MotionSpec>,
+}
+
+/// `[wall.motion]`: steady motion (velocities about a pivot) or keyframes, not both.
+#[derive(Clone, Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct MotionSpec {
+    #[serde(default)]
+    pub linear_velocity: [f64; 3],
+    #[serde(default)]
+    pub linear_acceleration: [f64; 3],
+    /// Axis times rate, degrees per second.
+    #[serde(default)]
+    pub angular_velocity_deg: [f64; 3],
+    /// Centre of rotation, world coordinates at t = 0.
+    #[serde(default)]
+    pub pivot: [f64; 3],
+    #[serde(default)]
+    pub keyframes: Vec<KeyframeSpec>,
+    pub start: Option<f64>,
+    pub end: Option<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KeyframeSpec {
+    pub t: f64,
+    #[serde(default)]
+    pub translate: [f64; 3],
+    #[serde(default)]
+    pub rotate_deg: [f64; 3],
 }
 
 fn one() -> f64 {
@@ -362,6 +394,9 @@ impl Scene {
             if !(w.k > 0.0 && w.k < 1.0) {
                 return Err(format!("{key}.k must be in (0, 1), got {}", w.k));
             }
+            if let Some(m) = &w.motion {
+                check_motion(&format!("{key}.motion"), m)?;
+            }
         }
         Ok(())
     }
@@ -398,6 +433,50 @@ fn finite3(key: &str, v: [f64; 3]) -> Result<(), String> {
     } else {
         Err(format!("{key} must be finite, got {v:?}"))
     }
+}
+
+fn check_motion(key: &str, m: &MotionSpec) -> Result<(), String> {
+    finite3(&format!("{key}.linear_velocity"), m.linear_velocity)?;
+    finite3(&format!("{key}.linear_acceleration"), m.linear_acceleration)?;
+    finite3(
+        &format!("{key}.angular_velocity_deg"),
+        m.angular_velocity_deg,
+    )?;
+    finite3(&format!("{key}.pivot"), m.pivot)?;
+    if m.keyframes.is_empty() {
+        let start = m.start.unwrap_or(0.0);
+        non_negative(&format!("{key}.start"), start)?;
+        if let Some(end) = m.end {
+            if end.is_nan() || end < start {
+                return Err(format!("{key}.end must be >= start, got {end}"));
+            }
+        }
+        return Ok(());
+    }
+    let steady = [
+        m.linear_velocity,
+        m.linear_acceleration,
+        m.angular_velocity_deg,
+    ];
+    if steady.iter().any(|v| v.iter().any(|&x| x != 0.0)) || m.start.is_some() || m.end.is_some() {
+        return Err(format!(
+            "{key}: give either keyframes or linear_velocity / linear_acceleration / angular_velocity_deg / start / end, not both (keyframes carry their own times)"
+        ));
+    }
+    let mut last = f64::NEG_INFINITY;
+    for (i, k) in m.keyframes.iter().enumerate() {
+        let kk = format!("{key}.keyframes[{i}]");
+        if !k.t.is_finite() || k.t <= last {
+            return Err(format!(
+                "{kk}.t must be finite and larger than the previous key's, got {}",
+                k.t
+            ));
+        }
+        last = k.t;
+        finite3(&format!("{kk}.translate"), k.translate)?;
+        finite3(&format!("{kk}.rotate_deg"), k.rotate_deg)?;
+    }
+    Ok(())
 }
 
 fn check_box(key: &str, b: &BoxSpec) -> Result<(), String> {
@@ -450,6 +529,39 @@ mod tests {
         let e = Scene::from_toml(&format!("{MINIMAL}[fluid]\nspeed_of_sound = \"fast\"\n"))
             .unwrap_err();
         assert!(e.contains("auto"), "{e}");
+    }
+
+    #[test]
+    fn wall_motion_is_read_and_checked() {
+        let wall = format!("{MINIMAL}[[wall]]\nbox = {{ min = [0, 0, 0], max = [1, 1, 1] }}\n");
+        let s = Scene::from_toml(&format!(
+            "{wall}[wall.motion]\nangular_velocity_deg = [0, 0, 90]\npivot = [0.5, 0.5, 0]\nend = 2\n"
+        ))
+        .unwrap();
+        s.validate().unwrap();
+        let m = s.wall[0].motion.as_ref().unwrap();
+        assert_eq!(m.angular_velocity_deg, [0.0, 0.0, 90.0]);
+        assert_eq!(m.end, Some(2.0));
+        let keys = "keyframes = [{ t = 0 }, { t = 1, translate = [0.1, 0, 0] }]";
+        let s = Scene::from_toml(&format!("{wall}[wall.motion]\n{keys}\n")).unwrap();
+        s.validate().unwrap();
+        for (bad, named) in [
+            (format!("{keys}\nlinear_velocity = [1, 0, 0]"), "not both"),
+            (
+                "keyframes = [{ t = 1 }, { t = 1 }]".into(),
+                "keyframes[1].t",
+            ),
+            ("start = 2\nend = 1".into(), "motion.end"),
+        ] {
+            let s = Scene::from_toml(&format!("{wall}[wall.motion]\n{bad}\n")).unwrap();
+            let e = s.validate().unwrap_err();
+            assert!(e.contains(named) && e.contains("wall[0]"), "{e}");
+        }
+        let e = Scene::from_toml(&format!(
+            "{wall}[wall.motion]\nangular_velocity = [0, 0, 1]\n"
+        ))
+        .unwrap_err();
+        assert!(e.contains("angular_velocity") && e.contains("line"), "{e}");
     }
 
     #[test]

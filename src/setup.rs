@@ -4,17 +4,20 @@
 use anyhow::{bail, Result};
 use glam::{DVec3, Vec3A};
 
-use crate::scene::{Auto, BoundarySpec, KindSpec, PressureTermsSpec, Scene, SlipSpec};
+use crate::motion::{rotation_from_deg, Keyframe, Motion};
+use crate::scene::{Auto, BoundarySpec, KindSpec, MotionSpec, PressureTermsSpec, Scene, SlipSpec};
 use crate::solver::{Params, Particles, PressureTerms, Slip, Solver, SolverWall};
 use crate::wall::{DiscreteBoundary, TriMesh, WallKind};
 
-/// A wall as loaded: the world-space mesh (as written in the scene, before any inversion) and
-/// what the solver made of it. Tests and renders use `mesh` as the independent reference.
+/// A wall as loaded: the world-space mesh at t = 0 (as written in the scene, before any
+/// inversion and before any motion), what the solver made of it, and how it moves. Tests and
+/// renders use `mesh`, moved by `motion`, as the independent reference.
 #[derive(Clone, Debug)]
 pub struct WallInfo {
     pub label: String,
     pub mesh: TriMesh,
     pub kind: WallKind,
+    pub motion: Motion,
 }
 
 /// A round jet of fresh particles (SPEC sec. 11 `[[emitter]]`).
@@ -122,8 +125,14 @@ impl Simulation {
                 SlipSpec::NoSlip => Slip::NoSlip,
                 SlipSpec::FreeSlip => Slip::FreeSlip,
             };
-            solver_walls.push(SolverWall { boundary, slip });
-            walls.push(WallInfo { label, mesh, kind });
+            let motion = w.motion.as_ref().map_or(Motion::Static, make_motion);
+            solver_walls.push(SolverWall::new(boundary, slip, motion.clone()));
+            walls.push(WallInfo {
+                label,
+                mesh,
+                kind,
+                motion,
+            });
         }
 
         // Fluid lattice: centres at min + r + 2r i, filling each block.
@@ -147,10 +156,10 @@ impl Simulation {
                             + DVec3::splat(r)
                             + DVec3::new(i as f64, j as f64, k as f64) * spacing;
                         let p = p.as_vec3a();
-                        let blocked = solver_walls
-                            .iter()
-                            .zip(&walls)
-                            .any(|(w, info)| too_close(w, info, p, wall_gap as f32));
+                        let blocked = solver_walls.iter().zip(&walls).any(|(w, info)| {
+                            let body = w.pose(0.0).map_or(p, |pose| pose.to_body(p));
+                            too_close(w, info, body, wall_gap as f32)
+                        });
                         if blocked {
                             dropped += 1;
                             continue;
@@ -168,7 +177,7 @@ impl Simulation {
         let mut lo = DVec3::splat(f64::MAX);
         let mut hi = DVec3::splat(f64::MIN);
         for w in &walls {
-            let (a, b) = w.mesh.bounds();
+            let (a, b) = w.swept_bounds(sim.duration);
             lo = lo.min(a);
             hi = hi.max(b);
         }
@@ -212,7 +221,11 @@ impl Simulation {
                     .map(|b| v3(b.velocity).length())
                     .fold(0.0, f64::max);
                 let v_jet = scene.emitter.iter().map(|e| e.speed).fold(0.0, f64::max);
-                10.0 * fall.max(v_block).max(v_jet).max(0.1)
+                let v_wall = solver_walls
+                    .iter()
+                    .map(|w| w.max_speed(sim.duration))
+                    .fold(0.0, f64::max);
+                10.0 * fall.max(v_block).max(v_jet).max(v_wall).max(0.1)
             }
         };
 
@@ -303,7 +316,32 @@ fn mesh_is_closed(mesh: &TriMesh) -> bool {
         .unwrap_or(false)
 }
 
-/// A start position inside a wall, or closer to its plane than half the guard's gap, is dropped.
+fn make_motion(m: &MotionSpec) -> Motion {
+    let pivot = v3(m.pivot);
+    if m.keyframes.is_empty() {
+        return Motion::Steady {
+            linear_velocity: v3(m.linear_velocity),
+            linear_acceleration: v3(m.linear_acceleration),
+            angular_velocity: v3(m.angular_velocity_deg) * std::f64::consts::PI / 180.0,
+            pivot,
+            start: m.start.unwrap_or(0.0),
+            end: m.end.unwrap_or(f64::INFINITY),
+        };
+    }
+    let keys = m
+        .keyframes
+        .iter()
+        .map(|k| Keyframe {
+            t: k.t,
+            translate: v3(k.translate),
+            rotation: rotation_from_deg(v3(k.rotate_deg)),
+        })
+        .collect();
+    Motion::Keyframes { pivot, keys }
+}
+
+/// A start position (body frame) inside a wall, or closer to its plane than half the guard's
+/// gap, is dropped.
 fn too_close(w: &SolverWall, info: &WallInfo, p: Vec3A, gap: f32) -> bool {
     let near = w.boundary.query(p).is_some_and(|s| {
         let d = if s.two_sided { s.d.abs() } else { s.d };
@@ -317,15 +355,51 @@ fn too_close(w: &SolverWall, info: &WallInfo, p: Vec3A, gap: f32) -> bool {
 impl WallInfo {
     /// Whether the wall moves during the run.
     pub fn is_moving(&self) -> bool {
-        false
+        !self.motion.is_static()
     }
 
     /// The rigid transform from the wall's t = 0 world-space mesh to its pose at `time`.
-    pub fn transform_at(&self, _time: f64) -> crate::wall_export::Transform {
+    pub fn transform_at(&self, time: f64) -> crate::wall_export::Transform {
+        let s = self.motion.state(time);
         crate::wall_export::Transform {
-            translation: [0.0; 3],
-            rotation: [0.0, 0.0, 0.0, 1.0],
+            translation: s.translation().to_array(),
+            rotation: s.rotation.to_array(),
         }
+    }
+
+    /// The mesh moved to its pose at `time` (for independent checks and renders).
+    pub fn mesh_at(&self, time: f64) -> TriMesh {
+        let s = self.motion.state(time);
+        let (r, t) = (s.rotation, s.translation());
+        TriMesh {
+            vertices: self.mesh.vertices.iter().map(|&v| r * v + t).collect(),
+            triangles: self.mesh.triangles.clone(),
+        }
+    }
+
+    /// Bounds of the mesh over its motion from t = 0 until it stops or `duration` ends, from
+    /// its bounding box's corners at 64 sampled poses (the auto domain is grown well beyond).
+    fn swept_bounds(&self, duration: f64) -> (DVec3, DVec3) {
+        let (lo, hi) = self.mesh.bounds();
+        if !self.is_moving() {
+            return (lo, hi);
+        }
+        let until = self.motion.end_time().min(duration).max(0.0);
+        (0..=64)
+            .map(|k| self.motion.state(until * k as f64 / 64.0))
+            .flat_map(|s| corners(lo, hi).map(move |c| s.rotation * c + s.translation()))
+            .fold((lo, hi), |(a, b), p| (a.min(p), b.max(p)))
+    }
+
+    /// Whether world position `p` is inside the wall material at `time` (the winding number of
+    /// the original mesh, with `p` mapped into the body frame).
+    pub fn contains_at(&self, p: Vec3A, time: f64) -> bool {
+        if !self.is_moving() {
+            return self.contains(p);
+        }
+        let s = self.motion.state(time);
+        let body = s.rotation.inverse() * (p.as_dvec3() - s.translation());
+        self.contains(body.as_vec3a())
     }
 
     /// Whether `p` is inside the wall material, by the generalized winding number of the

@@ -4,6 +4,11 @@
 //! the grid's Z-curve), look up each particle's wall plane, sum densities (fluid + analytic wall
 //! weight), evaluate pressure and viscosity forces (fluid + wall), choose the time step, advance
 //! with symplectic Euler, and finally apply the no-penetration guard.
+//!
+//! A moving wall's discrete boundary stays in its body frame (SPEC sec. 7): the query maps each
+//! particle into it with the wall's pose at the start of the step, the guard judges the motion
+//! relative to the wall (start mapped by the old pose, end by the new one), and the wall's
+//! velocity at the particle's foot point enters the viscosity term and the guard.
 
 use std::time::Instant;
 
@@ -12,6 +17,7 @@ use rayon::prelude::*;
 
 use crate::grid::{permute, NeighbourGrid};
 use crate::kernels::Kernels;
+use crate::motion::{Motion, WallPose};
 use crate::wall::{weights, DiscreteBoundary};
 
 /// Slip condition of a wall's viscosity term (SPEC sec. 3).
@@ -68,10 +74,41 @@ impl Params {
 
 const TAIT_GAMMA: f32 = 7.0;
 
-/// A wall as the solver sees it: its discrete boundary and its slip condition.
+/// A wall as the solver sees it: its discrete boundary (body frame), slip condition and motion.
 pub struct SolverWall {
     pub boundary: DiscreteBoundary,
     pub slip: Slip,
+    pub motion: Motion,
+    /// Largest distance of a mesh vertex from the motion's pivot: bounds the wall's speed.
+    pivot_radius: f64,
+}
+
+impl SolverWall {
+    pub fn new(boundary: DiscreteBoundary, slip: Slip, motion: Motion) -> SolverWall {
+        let pivot = motion.pivot();
+        let pivot_radius = boundary
+            .mesh()
+            .vertices
+            .iter()
+            .map(|v| v.distance(pivot))
+            .fold(0.0, f64::max);
+        SolverWall {
+            boundary,
+            slip,
+            motion,
+            pivot_radius,
+        }
+    }
+
+    /// The wall's pose at `time`; `None` for a static wall (its body frame is the world).
+    pub fn pose(&self, time: f64) -> Option<WallPose> {
+        (!self.motion.is_static()).then(|| WallPose::new(&self.motion.state(time)))
+    }
+
+    /// An upper bound of the speed of any point of the wall over [0, until].
+    pub fn max_speed(&self, until: f64) -> f64 {
+        self.motion.max_speed(self.pivot_radius, until)
+    }
 }
 
 /// Structure of arrays for the fluid particles; all arrays share one ordering, which changes
@@ -138,10 +175,13 @@ impl PhaseTimes {
 
 /// Per wall, per particle: the plane seen this step (d = INFINITY when out of reach).
 /// For two-sided shell planes `d >= 0` and `normal` already point to the particle's side.
+/// `normal` is in the world frame; `wall_velocity` (at the foot point x - d n) is filled for
+/// moving walls only.
 #[derive(Default)]
 struct WallSamples {
     d: Vec<f32>,
     normal: Vec<Vec3A>,
+    wall_velocity: Vec<Vec3A>,
 }
 
 pub struct Solver {
@@ -151,6 +191,8 @@ pub struct Solver {
     pub walls: Vec<SolverWall>,
     grid: NeighbourGrid,
     samples: Vec<WallSamples>,
+    /// Each wall's pose at `time` (None: static), refreshed at the start of every step.
+    poses: Vec<Option<WallPose>>,
     scratch_v3: Vec<Vec3A>,
     scratch_f: Vec<f32>,
     scratch_u: Vec<u32>,
@@ -168,6 +210,7 @@ impl Solver {
     pub fn new(params: Params, particles: Particles, walls: Vec<SolverWall>) -> Self {
         let kernels = Kernels::new(params.h);
         let samples = walls.iter().map(|_| WallSamples::default()).collect();
+        let poses = walls.iter().map(|w| w.pose(0.0)).collect();
         Self {
             grid: NeighbourGrid::new(params.h),
             params,
@@ -175,6 +218,7 @@ impl Solver {
             particles,
             walls,
             samples,
+            poses,
             scratch_v3: Vec::new(),
             scratch_f: Vec::new(),
             scratch_u: Vec::new(),
@@ -192,6 +236,10 @@ impl Solver {
         let t0 = Instant::now();
         self.sort_particles();
         let t1 = Instant::now();
+        let time = self.time;
+        for (pose, wall) in self.poses.iter_mut().zip(&self.walls) {
+            *pose = wall.pose(time);
+        }
         self.query_walls();
         let t2 = Instant::now();
         self.compute_density_and_pressure();
@@ -225,27 +273,45 @@ impl Solver {
     }
 
     /// Nearest-voxel plane per particle and wall (eq. 15); shell planes are turned towards the
-    /// particle's side.
+    /// particle's side. A moving wall is queried in its body frame and the plane's normal turned
+    /// back into the world; its velocity is taken at the particle's foot point.
     fn query_walls(&mut self) {
         let n = self.particles.len();
         let pos = &self.particles.pos;
-        for (wall, s) in self.walls.iter().zip(self.samples.iter_mut()) {
+        for ((wall, s), pose) in self
+            .walls
+            .iter()
+            .zip(self.samples.iter_mut())
+            .zip(&self.poses)
+        {
             s.d.resize(n, f32::INFINITY);
             s.normal.resize(n, Vec3A::ZERO);
+            let plane = |p: Vec3A| match wall.boundary.query(p) {
+                Some(w) if w.two_sided && w.d < 0.0 => (-w.d, -w.normal),
+                Some(w) => (w.d, w.normal),
+                None => (f32::INFINITY, Vec3A::ZERO),
+            };
+            let Some(pose) = pose else {
+                s.wall_velocity.clear();
+                s.d.par_iter_mut()
+                    .zip(s.normal.par_iter_mut())
+                    .zip(pos.par_iter())
+                    .with_min_len(512)
+                    .for_each(|((d, nrm), &p)| (*d, *nrm) = plane(p));
+                continue;
+            };
+            s.wall_velocity.resize(n, Vec3A::ZERO);
             s.d.par_iter_mut()
                 .zip(s.normal.par_iter_mut())
+                .zip(s.wall_velocity.par_iter_mut())
                 .zip(pos.par_iter())
                 .with_min_len(512)
-                .for_each(|((d, nrm), &p)| match wall.boundary.query(p) {
-                    Some(w) if w.two_sided && w.d < 0.0 => {
-                        *d = -w.d;
-                        *nrm = -w.normal;
+                .for_each(|(((d, nrm), vw), &p)| {
+                    let (db, nb) = plane(pose.to_body(p));
+                    (*d, *nrm) = (db, pose.rotate(nb));
+                    if db.is_finite() {
+                        *vw = pose.velocity_at(p - *nrm * db);
                     }
-                    Some(w) => {
-                        *d = w.d;
-                        *nrm = w.normal;
-                    }
-                    None => *d = f32::INFINITY,
                 });
         }
     }
@@ -350,7 +416,8 @@ impl Solver {
                         pi * weights::pressure(alpha, h) / rho_i
                     };
                     a += n * push;
-                    let rel = -vi; // static wall: v_wall = 0
+                    // v_wall - v_i, v_wall at the foot point (0 for a static wall)
+                    let rel = ws.wall_velocity.get(i).map_or(-vi, |&vw| vw - vi);
                     let rel = match wall.slip {
                         Slip::NoSlip => rel,
                         Slip::FreeSlip => n * rel.dot(n),
@@ -374,7 +441,13 @@ impl Solver {
             .zip(self.particles.acc.par_iter())
             .map(|(v, a)| (v.length_squared(), a.length_squared()))
             .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
-        let cfl = prm.cfl * prm.h / (prm.sound_speed + vmax2.sqrt());
+        // a moving wall's points count among the speeds: relative motion must stay resolved
+        let wall_speed = self
+            .walls
+            .iter()
+            .map(|w| w.max_speed(self.time) as f32)
+            .fold(0.0, f32::max);
+        let cfl = prm.cfl * prm.h / (prm.sound_speed + vmax2.sqrt().max(wall_speed));
         let force = 0.25 * (prm.h / amax2.sqrt().max(1e-12)).sqrt();
         let viscous = 0.125 * prm.h * prm.h * prm.rho0 / prm.mu.max(1e-12);
         cfl.min(force).min(viscous)
@@ -394,7 +467,12 @@ impl Solver {
                 *v += *a * dt;
                 *x += *v * dt;
             });
-        let (plane_hits, crossing_hits) = self.guard();
+        let new_poses: Vec<Option<WallPose>> = self
+            .walls
+            .iter()
+            .map(|w| w.pose(self.time + dt as f64))
+            .collect();
+        let (plane_hits, crossing_hits) = self.guard(&new_poses);
         self.guard_plane_hits += plane_hits;
         self.guard_crossing_hits += crossing_hits;
     }
@@ -405,13 +483,24 @@ impl Solver {
     /// checked against the original mesh, and a particle whose segment crosses a triangle is
     /// stopped just before it: since particles start outside, none can end inside. Returns how
     /// many particles each of the two corrections moved.
-    fn guard(&mut self) -> (u64, u64) {
+    ///
+    /// Everything is judged in each wall's body frame, so for a moving wall it is the motion
+    /// relative to the wall: the segment runs from the old position mapped by the old pose
+    /// (`poses`) to the new position mapped by `new_poses`, and the velocity removed is the one
+    /// into the wall relative to the wall's own velocity there.
+    fn guard(&mut self, new_poses: &[Option<WallPose>]) -> (u64, u64) {
         let gap = self.params.wall_gap;
         let h = self.params.h;
         let part = &mut self.particles;
         let old = &self.old_pos;
         let walls = &self.walls;
         let samples = &self.samples;
+        let frames: Vec<Option<(WallPose, WallPose)>> = self
+            .poses
+            .iter()
+            .zip(new_poses)
+            .map(|(a, b)| a.zip(*b))
+            .collect();
         part.pos
             .par_iter_mut()
             .zip(part.vel.par_iter_mut())
@@ -419,46 +508,63 @@ impl Solver {
             .with_min_len(512)
             .map(|(i, (x, v))| {
                 let mut hits = (0u64, 0u64);
-                for (wall, ws) in walls.iter().zip(samples) {
+                for ((wall, ws), frame) in walls.iter().zip(samples).zip(&frames) {
+                    let (start, mut end) = match frame {
+                        Some((before, after)) => (before.to_body(old[i]), after.to_body(*x)),
+                        None => (old[i], *x),
+                    };
+                    // body-frame normal -> world, and the wall's velocity at a body-frame point
+                    let world_normal = |n: Vec3A| frame.map_or(n, |(_, after)| after.rotate(n));
+                    let stop = |v: &mut Vec3A, n: Vec3A, at: Vec3A| {
+                        let v_wall = frame.map_or(Vec3A::ZERO, |(_, after)| {
+                            after.velocity_at(after.to_world(at))
+                        });
+                        remove_velocity_into(v, world_normal(n), v_wall);
+                    };
+                    let hits_before = hits;
                     let d_old = ws.d[i];
                     if d_old.is_finite() {
-                        let n = ws.normal[i];
-                        let d = d_old + (*x - old[i]).dot(n);
+                        let n =
+                            frame.map_or(ws.normal[i], |(before, _)| before.unrotate(ws.normal[i]));
+                        let d = d_old + (end - start).dot(n);
                         // (a hair of slack so particles resting at the gap are not re-pushed)
                         if d < gap * 0.999 {
-                            *x += n * (gap - d);
-                            remove_velocity_into(v, n);
+                            end += n * (gap - d);
+                            stop(v, n, end);
                             hits.0 += 1;
                         }
                         // The plane is exact on faces only; near edges and vertices keep the
                         // same gap from the mesh itself, or a particle could settle where the
                         // next voxel's plane puts it deep inside the wall's density well.
                         for _ in 0..2 {
-                            let Some((dist, away)) = wall.boundary.surface_near(*x, gap * 0.999)
+                            let Some((dist, away)) = wall.boundary.surface_near(end, gap * 0.999)
                             else {
                                 break;
                             };
-                            *x += away * (gap - dist);
-                            remove_velocity_into(v, away);
+                            end += away * (gap - dist);
+                            stop(v, away, end);
                             hits.0 += 1;
                         }
-                    } else if (*x - old[i]).length_squared() < h * h {
+                    } else if (end - start).length_squared() < h * h {
                         // No voxel within h + a at the start: the mesh is more than h away.
                         continue;
                     }
-                    if let Some(c) = wall.boundary.first_crossing(old[i], *x) {
+                    if let Some(c) = wall.boundary.first_crossing(start, end) {
                         // Stop at the hit, lifted off the surface by a hair so that rounding
                         // cannot creep onto it; if that still enters the wall (a concave
                         // corner), stop short on the segment, or stay where it was (outside).
-                        let seg = *x - old[i];
-                        let lifted = old[i] + seg * c.t + c.normal * (1e-4 * gap);
-                        let short = old[i] + seg * (c.t * 0.999);
-                        *x = [lifted, short]
+                        let seg = end - start;
+                        let lifted = start + seg * c.t + c.normal * (1e-4 * gap);
+                        let short = start + seg * (c.t * 0.999);
+                        end = [lifted, short]
                             .into_iter()
-                            .find(|&y| wall.boundary.first_crossing(old[i], y).is_none())
-                            .unwrap_or(old[i]);
-                        remove_velocity_into(v, c.normal);
+                            .find(|&y| wall.boundary.first_crossing(start, y).is_none())
+                            .unwrap_or(start);
+                        stop(v, c.normal, end);
                         hits.1 += 1;
+                    }
+                    if hits != hits_before {
+                        *x = frame.map_or(end, |(_, after)| after.to_world(end));
                     }
                 }
                 hits
@@ -478,10 +584,10 @@ impl Solver {
     }
 }
 
-/// Removes the part of `v` that points into a wall whose fluid-side normal is `n` (static
-/// wall: the wall velocity is zero).
-fn remove_velocity_into(v: &mut Vec3A, n: Vec3A) {
-    let vn = v.dot(n);
+/// Removes the part of `v` that points into a wall whose fluid-side normal is `n`, relative to
+/// the wall's velocity `v_wall` there (SPEC sec. 8).
+fn remove_velocity_into(v: &mut Vec3A, n: Vec3A, v_wall: Vec3A) {
+    let vn = (*v - v_wall).dot(n);
     if vn < 0.0 {
         *v -= n * vn;
     }
