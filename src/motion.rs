@@ -142,7 +142,8 @@ impl Motion {
         }
     }
 
-    /// An upper bound of the speed of any wall point within `radius` of the pivot over
+    /// An upper bound of the speed of any wall point with lever arm `radius` (see
+    /// [`Motion::lever_arm`]) over
     /// [0, until]: |c'| + |omega| radius, segment by segment for keyframes, with
     /// |c'| <= |v| + |a| tau for steady motion.
     pub fn max_speed(&self, radius: f64, until: f64) -> f64 {
@@ -167,6 +168,26 @@ impl Motion {
                 })
                 .fold(0.0, f64::max),
         }
+    }
+
+    /// The largest lever arm of `vertices` for [`Motion::max_speed`]: the distance from the
+    /// rotation axis through the pivot for steady motion, from the pivot itself for keyframes
+    /// (whose axis changes from segment to segment).
+    pub fn lever_arm(&self, vertices: &[DVec3]) -> f64 {
+        let pivot = self.pivot();
+        let axis = match self {
+            Motion::Steady {
+                angular_velocity, ..
+            } => angular_velocity.normalize_or_zero(),
+            _ => DVec3::ZERO,
+        };
+        vertices
+            .iter()
+            .map(|&v| {
+                let r = v - pivot;
+                (r - axis * r.dot(axis)).length()
+            })
+            .fold(0.0, f64::max)
     }
 
     /// The time after which the wall no longer moves (infinite for endless steady motion).

@@ -79,24 +79,18 @@ pub struct SolverWall {
     pub boundary: DiscreteBoundary,
     pub slip: Slip,
     pub motion: Motion,
-    /// Largest distance of a mesh vertex from the motion's pivot: bounds the wall's speed.
-    pivot_radius: f64,
+    /// Largest lever arm of a mesh vertex about the motion's pivot: bounds the wall's speed.
+    lever_arm: f64,
 }
 
 impl SolverWall {
     pub fn new(boundary: DiscreteBoundary, slip: Slip, motion: Motion) -> SolverWall {
-        let pivot = motion.pivot();
-        let pivot_radius = boundary
-            .mesh()
-            .vertices
-            .iter()
-            .map(|v| v.distance(pivot))
-            .fold(0.0, f64::max);
+        let lever_arm = motion.lever_arm(&boundary.mesh().vertices);
         SolverWall {
             boundary,
             slip,
             motion,
-            pivot_radius,
+            lever_arm,
         }
     }
 
@@ -107,7 +101,7 @@ impl SolverWall {
 
     /// An upper bound of the speed of any point of the wall over [0, until].
     pub fn max_speed(&self, until: f64) -> f64 {
-        self.motion.max_speed(self.pivot_radius, until)
+        self.motion.max_speed(self.lever_arm, until)
     }
 }
 

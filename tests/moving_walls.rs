@@ -1,0 +1,424 @@
+//! Moving walls (SPEC sec. 7, 8) against facts that do not come from the solver: Galilean
+//! invariance, the tilt of a free surface under acceleration (atan(a / g)), Newton's bucket
+//! (rigid rotation and the paraboloid z0 + omega^2 r^2 / (2 g)), and no penetration of a fast
+//! paddle judged by the winding number of the original mesh moved to its pose.
+
+mod common;
+
+use common::{examples_dir, simulation};
+use glam::Vec3A;
+use polywall::setup::Simulation;
+
+const G: f32 = 9.81;
+
+/// Frames per second at which [`advance`] checks for particles inside walls.
+const CHECK_RATE: f64 = 100.0;
+
+/// Advances to `t_end`, stopping at every 1 / CHECK_RATE s to count the particles inside the
+/// moved walls; returns the sum of those counts.
+fn advance(sim: &mut Simulation, t_end: f64) -> usize {
+    let mut inside = 0;
+    while sim.solver.time < t_end - 1e-9 {
+        let next = ((sim.solver.time * CHECK_RATE + 1e-6).floor() + 1.0) / CHECK_RATE;
+        let stop = next.min(t_end);
+        while sim.solver.time < stop - 1e-9 {
+            sim.step((stop - sim.solver.time) as f32);
+        }
+        inside += particles_inside_moved_walls(sim);
+    }
+    inside
+}
+
+/// Root-mean-square and largest speed of the fluid relative to `frame_velocity`.
+fn relative_speeds(sim: &Simulation, frame_velocity: Vec3A) -> (f32, f32) {
+    let v = &sim.solver.particles.vel;
+    let (sum2, max) = v.iter().fold((0.0f32, 0.0f32), |(s, m), &vi| {
+        let u = (vi - frame_velocity).length();
+        (s + u * u, m.max(u))
+    });
+    ((sum2 / v.len() as f32).sqrt(), max)
+}
+
+/// Particles inside any wall at the current time, by the winding number of each original mesh
+/// moved to its pose (`mesh_at`, from the scene's motion in f64; not the discrete boundary).
+fn particles_inside_moved_walls(sim: &Simulation) -> usize {
+    let t = sim.solver.time;
+    let moved: Vec<_> = sim.walls.iter().map(|w| (w.kind, w.mesh_at(t))).collect();
+    sim.solver
+        .particles
+        .pos
+        .iter()
+        .filter(|p| {
+            moved.iter().any(|(kind, mesh)| {
+                let w = mesh.winding_number(p.as_dvec3());
+                match kind {
+                    polywall::wall::WallKind::Solid => w > 0.5,
+                    polywall::wall::WallKind::Container => w < 0.5,
+                    polywall::wall::WallKind::Shell => false,
+                }
+            })
+        })
+        .count()
+}
+
+const BOX_R: f32 = 0.004;
+const BOX_DEPTH: f32 = 0.06;
+
+/// A closed 0.1 x 0.1 x 0.12 m box, filled 6 cm deep, with a motion and an initial fluid
+/// velocity. Sound speed fixed so that the static and moving runs are the same problem.
+fn box_scene(block_velocity: [f32; 3], motion: &str) -> String {
+    format!(
+        r#"
+        [simulation]
+        particle_radius = {BOX_R}
+        duration = 0.8
+        [fluid]
+        speed_of_sound = 15.0
+        viscosity = 0.5
+        artificial_viscosity = 0.1
+        [[fluid_block]]
+        min = [0.0, 0.0, 0.0]
+        max = [0.1, 0.1, {BOX_DEPTH}]
+        velocity = {block_velocity:?}
+        [[wall]]
+        box = {{ min = [0.0, 0.0, 0.0], max = [0.1, 0.1, 0.12] }}
+        {motion}
+        "#
+    )
+}
+
+/// Fluid at rest in a closed box that translates at constant velocity stays at rest relative to
+/// the box: a wrong wall velocity in the viscosity term would drag it (no-slip walls), a guard
+/// that judged absolute instead of relative motion would push it, and either shows up as
+/// relative speeds of the order of the box speed (1 m/s here). The solver does not bring even a
+/// box at rest fully to rest (tests/hydrostatic.rs, ignored test: rms 0.03-0.06 m/s remain), so
+/// the same box at rest, same lattice and settings, is the reference for that residual motion.
+#[test]
+fn fluid_at_rest_in_a_translating_box_stays_at_rest_relative_to_it() {
+    let box_velocity = Vec3A::new(0.8, -0.5, 0.3);
+    let v = box_velocity.to_array();
+    let motion = format!("[wall.motion]\nlinear_velocity = {v:?}");
+    let mut moving = simulation(&box_scene(v, &motion), std::path::Path::new("."));
+    let mut fixed = simulation(&box_scene([0.0; 3], ""), std::path::Path::new("."));
+    let scale = (G * BOX_DEPTH).sqrt();
+    let (mut rms_moving, mut rms_fixed, mut max_moving) = (0.0f32, 0.0f32, 0.0f32);
+    let mut inside = 0;
+    // 0.2 s of start-up (the lattice settles under gravity), then 6 samples 0.1 s apart
+    advance(&mut moving, 0.2);
+    advance(&mut fixed, 0.2);
+    for k in 1..=6 {
+        let t = 0.2 + 0.1 * k as f64;
+        inside += advance(&mut moving, t);
+        advance(&mut fixed, t);
+        let m = relative_speeds(&moving, box_velocity);
+        let f = relative_speeds(&fixed, Vec3A::ZERO);
+        rms_moving += m.0 / 6.0;
+        rms_fixed += f.0 / 6.0;
+        max_moving = max_moving.max(m.1);
+    }
+    eprintln!(
+        "relative speed / sqrt(gH): moving box mean rms {:.4} (max {:.4}); box at rest mean rms {:.4}",
+        rms_moving / scale,
+        max_moving / scale,
+        rms_fixed / scale
+    );
+    assert_eq!(inside, 0, "particles inside the moving box's walls");
+    assert_eq!(moving.solver.particles.len(), fixed.solver.particles.len());
+    // small against sqrt(g H) = 0.77 m/s, and as small as in the box at rest
+    assert!(rms_moving < 0.1 * scale, "rms {rms_moving} m/s");
+    assert!(
+        rms_moving < 1.2 * rms_fixed,
+        "moving {rms_moving} m/s vs at rest {rms_fixed} m/s"
+    );
+    // and the fluid went along with the box (mean position relative to it as at rest)
+    let centre = |s: &Simulation, shift: Vec3A| {
+        let p = &s.solver.particles.pos;
+        p.iter().map(|&x| x - shift).sum::<Vec3A>() / p.len() as f32
+    };
+    let shift = box_velocity * moving.solver.time as f32;
+    let drift = centre(&moving, shift) - centre(&fixed, Vec3A::ZERO);
+    assert!(
+        drift.length() < 0.25 * BOX_R,
+        "fluid drifted {drift} relative to the box"
+    );
+}
+
+/// The free surface as points: the highest particle of every `cell` x `cell` column of the
+/// horizontal plane, relative to `origin`. (The surface lies about r above these centres, the
+/// same everywhere, so fits below absorb it into their constant.)
+fn surface_points(sim: &Simulation, origin: Vec3A, cell: f32) -> Vec<Vec3A> {
+    let mut top = std::collections::HashMap::<(i32, i32), Vec3A>::new();
+    for &x in &sim.solver.particles.pos {
+        let x = x - origin;
+        let key = ((x.x / cell).floor() as i32, (x.y / cell).floor() as i32);
+        let e = top.entry(key).or_insert(x);
+        if x.z > e.z {
+            *e = x;
+        }
+    }
+    top.into_values().collect()
+}
+
+/// Least-squares line y = c0 + c1 x through `points`; returns (c0, c1, rms residual).
+fn fit_line(points: &[(f32, f32)]) -> (f32, f32, f32) {
+    let n = points.len() as f32;
+    let (mx, my) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
+    let sxy: f32 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f32 = points.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum();
+    let c1 = sxy / sxx;
+    let c0 = my - c1 * mx;
+    let r2: f32 = points.iter().map(|p| (p.1 - c0 - c1 * p.0).powi(2)).sum();
+    (c0, c1, (r2 / n).sqrt())
+}
+
+/// A tank accelerating at a = g / 4 along x carries its water with it; in the tank's frame
+/// gravity is g - a, so the settled free surface is a plane tilted by atan(a / g) = 14.04 deg,
+/// rising at the back. Very viscous water (2 Pa s) damps the start-up sloshing (period 0.6 s)
+/// within CI's time; viscosity does not change the state of rigid motion.
+#[test]
+fn free_surface_of_an_accelerating_tank_tilts_to_atan_a_over_g() {
+    let (length, width, depth) = (0.2f32, 0.06f32, 0.06f32);
+    let a = 0.25 * G;
+    let toml = format!(
+        r#"
+        [simulation]
+        particle_radius = 0.004
+        duration = 1.2
+        [fluid]
+        viscosity = 2.0
+        artificial_viscosity = 0.1
+        speed_of_sound = 15.0
+        [[fluid_block]]
+        min = [0.0, 0.0, 0.0]
+        max = [{length}, {width}, {depth}]
+        [[wall]]
+        box = {{ min = [0.0, 0.0, 0.0], max = [{length}, {width}, 0.15] }}
+        [wall.motion]
+        linear_acceleration = [{a}, 0.0, 0.0]
+        "#
+    );
+    let mut sim = simulation(&toml, std::path::Path::new("."));
+    let expected = (a / G).atan().to_degrees();
+    let mut inside = 0;
+    // the viscous water settles by about 0.5 s; the tilt is averaged over 0.8-1.2 s
+    let (mut tilt, mut worst_rms, mut samples) = (0.0f32, 0.0f32, 0);
+    for k in 1..=24 {
+        let t = 0.05 * k as f64;
+        inside += advance(&mut sim, t);
+        let origin = Vec3A::new(0.5 * a * (t * t) as f32, 0.0, 0.0);
+        let h = sim.solver.params.h;
+        let profile: Vec<(f32, f32)> = surface_points(&sim, origin, 0.012)
+            .into_iter()
+            .filter(|p| p.x > h && p.x < length - h)
+            .map(|p| (p.x, p.z))
+            .collect();
+        let (_, slope, rms) = fit_line(&profile);
+        if t > 0.8 - 1e-9 {
+            tilt += (-slope).atan().to_degrees();
+            worst_rms = worst_rms.max(rms);
+            samples += 1;
+        }
+    }
+    tilt /= samples as f32;
+    eprintln!(
+        "tilt {tilt:.3} deg, atan(a/g) = {expected:.3} deg, error {:.3} deg; surface off its plane by {:.5} m rms (worst sample)",
+        tilt - expected,
+        worst_rms
+    );
+    assert_eq!(inside, 0, "particles inside the moving tank's walls");
+    assert!(
+        (tilt - expected).abs() < 0.5,
+        "tilt {tilt} deg, expected {expected}"
+    );
+    // a plane, within a quarter of the particle spacing
+    assert!(
+        worst_rms < 0.25 * 0.008,
+        "surface rms off a plane {worst_rms} m"
+    );
+}
+
+/// Newton's bucket, reduced for CI: the example's 48-sided bucket at half size (radius 4 cm),
+/// water 5 cm deep, spun at omega = 15 rad/s from rest. The syrupy viscosity (1 Pa s) spins it
+/// up within half a second (Ekman time H / sqrt(nu omega) = 0.4 s). Measured over 0.5-1.0 s:
+/// the water turns rigidly (velocity off omega_w z x r by a few % of omega R) at a rate omega_w
+/// close to omega, and its free surface is the paraboloid z0 + omega^2 r^2 / (2 g).
+#[test]
+fn newtons_bucket_reaches_rigid_rotation_with_a_parabolic_surface() {
+    let (radius, depth, omega) = (0.04f32, 0.05f32, 15.0f32);
+    let toml = format!(
+        r#"
+        [simulation]
+        particle_radius = {BUCKET_R}
+        duration = 1.0
+        [fluid]
+        viscosity = 1.0
+        artificial_viscosity = 0.1
+        [[fluid_block]]
+        min = [-{radius}, -{radius}, 0.0]
+        max = [{radius}, {radius}, {depth}]
+        [[wall]]
+        mesh = "spinning_bucket/bucket.obj"
+        kind = "container"
+        scale = 0.5
+        [wall.motion]
+        angular_velocity_deg = [0.0, 0.0, {}]
+        "#,
+        omega.to_degrees()
+    );
+    let mut sim = simulation(&toml, &examples_dir());
+    let h = sim.solver.params.h;
+    let paraboloid = omega * omega / (2.0 * G);
+    let rise = paraboloid * radius * radius;
+    let mut inside = 0;
+    let (mut rate, mut off_rigid, mut curvature, mut worst_rms) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
+    inside += advance(&mut sim, 0.5);
+    let samples = 6;
+    for k in 0..samples {
+        inside += advance(&mut sim, 0.5 + 0.1 * k as f64);
+        let p = &sim.solver.particles;
+        // the water's own rotation rate: least squares of v = omega_w z x r
+        let (rv, rr) = p.pos.iter().zip(&p.vel).fold((0.0, 0.0), |(a, b), (x, v)| {
+            (a + x.x * v.y - x.y * v.x, b + x.x * x.x + x.y * x.y)
+        });
+        let omega_w = rv / rr;
+        let spin = Vec3A::new(0.0, 0.0, omega_w);
+        let dev2: f32 = p
+            .pos
+            .iter()
+            .zip(&p.vel)
+            .map(|(x, v)| (*v - spin.cross(*x)).length_squared())
+            .sum();
+        off_rigid = off_rigid.max((dev2 / p.len() as f32).sqrt() / (omega * radius));
+        rate += omega_w / omega / samples as f32;
+        // the surface against r^2, away from the wall's kernel reach
+        let points: Vec<(f32, f32)> = surface_points(&sim, Vec3A::ZERO, 0.006)
+            .into_iter()
+            .map(|p| (p.x * p.x + p.y * p.y, p.z))
+            .filter(|&(r2, _)| r2 < (radius - h) * (radius - h))
+            .collect();
+        let (_, c, rms) = fit_line(&points);
+        curvature += c / paraboloid / samples as f32;
+        worst_rms = worst_rms.max(rms);
+    }
+    eprintln!(
+        "bucket: water turns at {rate:.3} omega (rms {off_rigid:.3} omega R off rigid rotation); surface curvature {curvature:.3} of omega^2/(2g) and {:.3} of omega_w^2/(2g), rms {:.3} of the rise {rise:.4} m off the fitted paraboloid",
+        curvature / (rate * rate),
+        worst_rms / rise
+    );
+    assert_eq!(inside, 0, "particles inside the spinning bucket");
+    // rigid rotation
+    assert!(
+        off_rigid < 0.08,
+        "velocity off rigid rotation by {off_rigid} omega R"
+    );
+    assert!(rate > 0.9 && rate < 1.02, "water turns at {rate} omega");
+    // the surface: a paraboloid of the water's own rate (pressure balance), and of the
+    // bucket's rate within the lag above
+    assert!(
+        worst_rms < 0.1 * rise,
+        "surface off a paraboloid by {worst_rms} m rms"
+    );
+    assert!((curvature / (rate * rate) - 1.0).abs() < 0.1);
+    assert!(
+        (curvature - 1.0).abs() < 0.2,
+        "curvature {curvature} of omega^2/(2g)"
+    );
+}
+
+const BUCKET_R: f32 = 0.002;
+
+/// A fast paddle (tip speed 2.7 m/s, three times sqrt(g H) and the water's rms speed) started
+/// impulsively in a tank: every 0.01 s, no particle is inside the paddle or outside the tank,
+/// judged by the winding number of the original meshes moved to their poses. The blade is
+/// 1.2 cm thick; its voxels are 4 mm (3 per thickness: at the default 1 cm a voxel's nearest
+/// plane can belong to the far face, and the water blows up).
+#[test]
+fn fast_paddle_lets_no_particle_into_itself() {
+    let omega = 45.0f32;
+    let half_length = 0.06f32; // paddle.obj at scale 0.6
+    let toml = format!(
+        r#"
+        [simulation]
+        particle_radius = 0.005
+        duration = 0.3
+        [[fluid_block]]
+        min = [-0.1, -0.1, 0.0]
+        max = [0.1, 0.1, 0.08]
+        [[wall]]
+        box = {{ min = [-0.1, -0.1, 0.0], max = [0.1, 0.1, 0.15] }}
+        [[wall]]
+        mesh = "paddle/paddle.obj"
+        scale = 0.6
+        voxel_size = 0.004
+        [wall.motion]
+        angular_velocity_deg = [0.0, 0.0, {}]
+        "#,
+        omega.to_degrees()
+    );
+    let mut sim = simulation(&toml, &examples_dir());
+    let start_count = sim.solver.particles.len();
+    let (mut inside, mut rms_fluid, mut max_fluid) = (0, 0.0f32, 0.0f32);
+    let checks = 30;
+    for k in 1..=checks {
+        inside += advance(&mut sim, 0.01 * k as f64);
+        let (rms, max) = relative_speeds(&sim, Vec3A::ZERO);
+        rms_fluid += rms / checks as f32;
+        max_fluid = max_fluid.max(max);
+    }
+    let tip = omega * half_length;
+    eprintln!(
+        "paddle: tip {tip:.2} m/s, water rms speed {rms_fluid:.3} m/s (mean over 0.3 s), fastest particle {max_fluid:.3} m/s; {} steps, {} guard crossings, {} plane pushes",
+        sim.solver.steps, sim.solver.guard_crossing_hits, sim.solver.guard_plane_hits
+    );
+    assert_eq!(inside, 0, "particles inside a wall (summed over checks)");
+    assert_eq!(sim.solver.particles.len(), start_count, "particles lost");
+    assert!(tip > 3.0 * (G * 0.08).sqrt() && tip > 3.0 * rms_fluid);
+    // the paddle really stirred: the water moves, and would have been swept into the blade
+    assert!(rms_fluid > 0.1, "water rms speed {rms_fluid} m/s");
+}
+
+/// The exact crossing guard judges motion relative to the wall: a slab moving 2.5 cm per step
+/// (more than its 1 cm thickness and than h) overtakes a particle at rest in front of it. The
+/// particle must never be inside the moved slab (winding number) nor behind it; it is carried
+/// along in front. Judged in the world frame, the particle would not have moved and the slab
+/// would have jumped over it.
+#[test]
+fn slab_faster_than_its_thickness_per_step_carries_a_particle_along() {
+    let toml = r#"
+        [simulation]
+        particle_radius = 0.005
+        gravity = [0.0, 0.0, 0.0]
+        time_step = 0.001
+        duration = 0.02
+        [fluid]
+        speed_of_sound = 10.0
+        [[fluid_block]]
+        min = [0.04, 0.0, 0.0]
+        max = [0.05, 0.01, 0.01]
+        [[wall]]
+        box = { min = [0.0, -0.05, -0.05], max = [0.01, 0.05, 0.05] }
+        kind = "solid"
+        [wall.motion]
+        linear_velocity = [25.0, 0.0, 0.0]
+        "#;
+    let mut sim = simulation(toml, std::path::Path::new("."));
+    assert_eq!(sim.solver.particles.len(), 1);
+    for _ in 0..20 {
+        sim.step(1.0);
+        let front = 0.01 + 25.0 * sim.solver.time as f32;
+        let x = sim.solver.particles.pos[0];
+        assert_eq!(
+            particles_inside_moved_walls(&sim),
+            0,
+            "inside the slab at {x}"
+        );
+        assert!(
+            x.x > front,
+            "particle at {x} behind the slab's front {front}"
+        );
+    }
+    // carried along at the slab's speed
+    assert!((sim.solver.particles.vel[0].x - 25.0).abs() < 1.0);
+}
