@@ -8,7 +8,7 @@
 //! A moving wall's discrete boundary stays in its body frame (SPEC sec. 7): the query maps each
 //! particle into it with the wall's pose at the start of the step, the guard judges the motion
 //! relative to the wall (start mapped by the old pose, end by the new one), and the wall's
-//! velocity at the particle's foot point enters the viscosity term and the guard.
+//! velocity enters the viscosity term and the guard.
 
 use std::time::Instant;
 
@@ -169,8 +169,8 @@ impl PhaseTimes {
 
 /// Per wall, per particle: the plane seen this step (d = INFINITY when out of reach).
 /// For two-sided shell planes `d >= 0` and `normal` already point to the particle's side.
-/// `normal` is in the world frame; `wall_velocity` (at the foot point x - d n) is filled for
-/// moving walls only.
+/// `normal` is in the world frame; `wall_velocity` (the F_v-weighted mean over the wall's
+/// half-space, see [`weights::viscosity_centroid_depth`]) is filled for moving walls only.
 #[derive(Default)]
 struct WallSamples {
     d: Vec<f32>,
@@ -271,6 +271,7 @@ impl Solver {
     /// back into the world; its velocity is taken at the particle's foot point.
     fn query_walls(&mut self) {
         let n = self.particles.len();
+        let h = self.params.h;
         let pos = &self.particles.pos;
         for ((wall, s), pose) in self
             .walls
@@ -304,7 +305,10 @@ impl Solver {
                     let (db, nb) = plane(pose.to_body(p));
                     (*d, *nrm) = (db, pose.rotate(nb));
                     if db.is_finite() {
-                        *vw = pose.velocity_at(p - *nrm * db);
+                        // at the F_v-weighted centroid of the wall half-space: exact for
+                        // rigid motion (the foot point would under-count rotation)
+                        let depth = h * weights::viscosity_centroid_depth(db / h);
+                        *vw = pose.velocity_at(p - *nrm * depth);
                     }
                 });
         }
@@ -410,7 +414,7 @@ impl Solver {
                         pi * weights::pressure(alpha, h) / rho_i
                     };
                     a += n * push;
-                    // v_wall - v_i, v_wall at the foot point (0 for a static wall)
+                    // v_wall - v_i (v_wall = 0 for a static wall)
                     let rel = ws.wall_velocity.get(i).map_or(-vi, |&vw| vw - vi);
                     let rel = match wall.slip {
                         Slip::NoSlip => rel,

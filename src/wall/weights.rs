@@ -53,6 +53,20 @@ pub fn viscosity(alpha: f32, mu: f32, h: f32) -> f32 {
     15.0 * mu / (2.0 * h * h) * (1.0 + alpha) * om * om * om
 }
 
+/// Depth below the particle, in units of h, of the centroid of the wall half-space weighted by
+/// the viscosity Laplacian: z_c / h = 2 (1 - 5 s / 4 + 2 s^2 / 5) / (1 + alpha), s = 1 - alpha
+/// (slabs at depth z weigh (pi / 3) (h - z)^2 (h + 2 z)). A rigidly moving wall's velocity is
+/// linear in position, so its F_v-weighted mean over the half-space is the velocity at this
+/// point: (v_wall(x_i - z_c n) - v_i) F_v is the exact eq. 11 integral for a rotating wall too,
+/// where the foot point (depth d) under-counts the wall's rotation by O(h / R) and lets a
+/// spun bucket's water lag. Behind the plane (alpha < 0, a fault) the value at 0 is used.
+#[inline]
+pub fn viscosity_centroid_depth(alpha: f32) -> f32 {
+    let a = alpha.clamp(0.0, 1.0);
+    let s = 1.0 - a;
+    2.0 * (1.0 - 1.25 * s + 0.4 * s * s) / (1.0 + a)
+}
+
 /// Wall pressure factor F_p(alpha): with the mirror assumption (wall pressure p_i, density rho0)
 /// eq. 6 integrates to the force density p_i F_p n along the wall normal. F_p(0) = 3 / (2h).
 /// The gradient integrates to zero over all space, so behind the plane F_p(-alpha) = F_p(alpha).
@@ -115,6 +129,24 @@ mod tests {
         }
         assert!((density(0.0, 1000.0) - 500.0).abs() < 1e-3);
         assert_eq!(density(1.0, 1000.0), 0.0);
+    }
+
+    #[test]
+    fn viscosity_centroid_is_the_laplacian_weighted_mean_depth() {
+        let h = 0.08f64;
+        let k = Kernels::new(h as f32);
+        for alpha in ALPHAS.into_iter().filter(|&a| a >= 0.0) {
+            let lap = |r: f64| k.visc.lap(r as f32) as f64;
+            let m0 = half_space_integral(h, alpha * h, |r, _| lap(r));
+            let m1 = half_space_integral(h, alpha * h, |r, depth| depth * lap(r));
+            let ours = viscosity_centroid_depth(alpha as f32) as f64;
+            assert!(
+                (m1 / m0 / h - ours).abs() < 2e-3,
+                "alpha {alpha}: {} vs {ours}",
+                m1 / m0 / h
+            );
+        }
+        assert!((viscosity_centroid_depth(0.0) - 0.3).abs() < 1e-6);
     }
 
     #[test]
