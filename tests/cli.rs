@@ -142,3 +142,40 @@ fn rejects_a_missing_and_a_non_manifold_mesh() {
         "{err}"
     );
 }
+
+#[test]
+fn moving_wall_transforms_are_recorded_per_frame() {
+    let dir = temp_dir("moving");
+    let scene = format!(
+        "{SMALL}[wall.motion]\nangular_velocity_deg = [0.0, 0.0, 90.0]\npivot = [0.1, 0.05, 0.0]\n"
+    );
+    let (ok, err) = run_scene(&dir, &scene);
+    assert!(ok, "{err}");
+    let walls: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/walls.json")).unwrap())
+            .unwrap();
+    assert_eq!(walls["walls"][0]["moving"], true);
+    for frame in walls["frames"].as_array().unwrap() {
+        // a turn of 90 deg/s about +z through the pivot: q = (0, 0, sin(a/2), cos(a/2)),
+        // T = pivot - R pivot
+        let t = frame["time"].as_f64().unwrap();
+        let a = (90.0 * t).to_radians();
+        let q: Vec<f64> =
+            serde_json::from_value(frame["transforms"][0]["rotation"].clone()).unwrap();
+        let expected = [0.0, 0.0, (a / 2.0).sin(), (a / 2.0).cos()];
+        assert!(
+            q.iter().zip(expected).all(|(x, e)| (x - e).abs() < 1e-9),
+            "{q:?}"
+        );
+        let tr: Vec<f64> =
+            serde_json::from_value(frame["transforms"][0]["translation"].clone()).unwrap();
+        let (px, py) = (0.1, 0.05);
+        let rx = a.cos() * px - a.sin() * py;
+        let ry = a.sin() * px + a.cos() * py;
+        let expected = [px - rx, py - ry, 0.0];
+        assert!(
+            tr.iter().zip(expected).all(|(x, e)| (x - e).abs() < 1e-9),
+            "{tr:?}"
+        );
+    }
+}
