@@ -58,9 +58,10 @@ if __name__ == "__main__":
     # paddle: a blade through the z axis (the rotation axis in the scene), poking out of the water
     write_obj("paddle/paddle.obj", *box((-0.1, -0.01, 0.02), (0.1, 0.01, 0.2)),
               "paddle blade, 0.2 x 0.02 x 0.18 m")
-    # wave_tank: a piston spanning the tank's width, 1 mm clear of the side walls and the floor
-    write_obj("wave_tank/piston.obj", *box((0.05, 0.001, 0.001), (0.07, 0.119, 0.3)),
-              "piston, 0.02 x 0.118 x 0.299 m")
+    # wave_tank: a piston reaching through the tank's side walls and floor, so that no fluid
+    # sees one of its side faces next to a tank wall (the two walls would both count there)
+    write_obj("wave_tank/piston.obj", *box((0.05, -0.02, -0.02), (0.07, 0.14, 0.3)),
+              "piston, 0.02 x 0.16 x 0.32 m")
     # spinning_bucket: 48-sided cylinder, used as a container
     write_obj("spinning_bucket/bucket.obj", *cylinder(0.08, 0.2, 48),
               "bucket, radius 0.08 m, height 0.2 m, 48 sides")
