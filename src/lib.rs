@@ -1,14 +1,17 @@
 //! polywall: SPH fluid simulation with reconstructed polygon walls (see SPEC.md).
 //!
 //! Where things are: `kernels` (Müller 2003 kernels), `grid` (neighbour search), `solver`
-//! (WCSPH step and no-penetration guard), `particle_wall` (the boundary-particle baseline), `wall` (meshes, topology, voxelizer, plane
+//! (WCSPH step and no-penetration guard), `motion` (rigid wall motion: pose and wall velocity),
+//! `particle_wall` (the boundary-particle baseline), `wall` (meshes, topology, voxelizer, plane
 //! reconstruction, wall weights, query), `scene` (scene files), `setup` (scene -> solver),
-//! `run` (time loop, frames, summary), `io` (PLY frames), `wall_export`
-//! (wall meshes and per-frame wall transforms, `walls.json`).
+//! `run` (time loop, frames, summary), `io` (PLY frames), `wall_export` (wall meshes and
+//! per-frame wall transforms, `walls.json`), `render` (PNG pictures, plots), `experiment`
+//! (the wall-model comparisons).
 pub mod experiment;
 pub mod grid;
 pub mod io;
 pub mod kernels;
+pub mod motion;
 pub mod particle_wall;
 pub mod render;
 pub mod run;
