@@ -3,9 +3,12 @@
 //! Every step the grid is laid over the particles' bounding box, particles are counting-sorted by
 //! cell, and the cells are numbered along a Z-order (Morton) curve, so particles that are close in
 //! space are close in memory. The caller reorders its particle arrays with [`NeighbourGrid::order`]
-//! and then asks for the 27 cell ranges around a point.
+//! and then asks for the 27 cell ranges around a point, or gathers them into a
+//! [`Neighbourhood`] whose distance loops vectorize.
 
-use glam::Vec3A;
+use std::ops::Range;
+
+use glam::{Vec3A, Vec4};
 use rayon::prelude::*;
 
 #[derive(Default)]
@@ -23,6 +26,18 @@ pub struct NeighbourGrid {
     order: Vec<u32>,
     /// Insertion cursor per cell during the scatter (kept to avoid allocating every step).
     cursor: Vec<u32>,
+}
+
+/// Cell of `p` in a grid at `origin` with cells of size `1 / inv`, clamped to `dims`: one
+/// formula for sorting and for queries, so that both agree on points at cell faces.
+#[inline]
+fn cell_coords(origin: Vec3A, inv: f32, dims: [u32; 3], p: Vec3A) -> [u32; 3] {
+    let q = ((p - origin) * inv).floor();
+    [
+        (q.x as u32).min(dims[0] - 1),
+        (q.y as u32).min(dims[1] - 1),
+        (q.z as u32).min(dims[2] - 1),
+    ]
 }
 
 /// Spreads the low 10 bits of `v` so that they occupy every third bit.
@@ -87,10 +102,7 @@ impl NeighbourGrid {
             .par_iter_mut()
             .zip(positions.par_iter())
             .for_each(|(c, &p)| {
-                let q = ((p - origin) * inv).floor();
-                let x = (q.x as u32).min(d[0] - 1);
-                let y = (q.y as u32).min(d[1] - 1);
-                let z = (q.z as u32).min(d[2] - 1);
+                let [x, y, z] = cell_coords(origin, inv, d, p);
                 *c = ranks[(x + d[0] * (y + d[1] * z)) as usize];
             });
 
@@ -131,12 +143,26 @@ impl NeighbourGrid {
         &self.order
     }
 
+    /// Integer cell coordinates of `p`: the cell [`Self::build`] sorted it into.
+    #[inline]
+    fn cell_of(&self, p: Vec3A) -> [i64; 3] {
+        cell_coords(self.origin, 1.0 / self.cell_size, self.dims, p).map(i64::from)
+    }
+
+    /// Sorted-index range of the particles in the cell holding `p` (a point inside the grid).
+    #[inline]
+    pub fn cell_range(&self, p: Vec3A) -> Range<usize> {
+        let [x, y, z] = self.cell_of(p);
+        let [nx, ny, _] = self.dims.map(i64::from);
+        let rank = self.rank_of_cell[(x + nx * (y + ny * z)) as usize] as usize;
+        self.cell_start[rank] as usize..self.cell_start[rank + 1] as usize
+    }
+
     /// Calls `f(start, end)` for each non-empty particle range of the (up to) 27 cells around `p`
     /// (indices into the sorted arrays).
     #[inline]
     pub fn for_each_neighbour_range(&self, p: Vec3A, mut f: impl FnMut(usize, usize)) {
-        let q = ((p - self.origin) / self.cell_size).floor();
-        let c = [q.x as i64, q.y as i64, q.z as i64];
+        let c = self.cell_of(p);
         let d = [
             self.dims[0] as i64,
             self.dims[1] as i64,
@@ -153,6 +179,177 @@ impl NeighbourGrid {
                 }
             }
         }
+    }
+}
+
+/// Lane width of a [`Neighbourhood`]: its arrays are padded to a multiple of it, so that the
+/// distance loops run over whole lanes (two SSE or one AVX register of f32).
+pub const LANES: usize = 8;
+
+/// Padding slots sit this far away, so that every distance test on them fails (its square,
+/// summed over three axes, stays finite in f32).
+const FAR: f32 = 1e15;
+
+/// The particles of the (up to) 27 cells around one cell, gathered into contiguous arrays with
+/// the positions split by axis, so that the distance loops over them vectorize. A loop over
+/// sorted particles gathers once per cell (about 8 particles at h = 4r), not once per particle.
+#[derive(Default)]
+pub struct Neighbourhood {
+    /// Sorted-index range of the cell this was gathered for.
+    cell: Range<usize>,
+    /// Slot of that cell's first particle in the gathered arrays.
+    own_slot: usize,
+    /// Sorted index of each gathered particle (`u32::MAX` in padding slots).
+    index: Vec<u32>,
+    x: Vec<f32>,
+    y: Vec<f32>,
+    z: Vec<f32>,
+    /// The result of the last [`Self::within`] call.
+    hits: Vec<u32>,
+    hit_count: usize,
+}
+
+impl Neighbourhood {
+    /// Makes this the neighbourhood of sorted particle `i` (`pos` sorted by `grid`), unless it
+    /// already is, i.e. was gathered for the cell of `i`.
+    pub fn gather(&mut self, grid: &NeighbourGrid, pos: &[Vec3A], i: usize) {
+        if self.cell.contains(&i) {
+            return;
+        }
+        let p = pos[i];
+        self.cell = grid.cell_range(p);
+        self.index.clear();
+        self.x.clear();
+        self.y.clear();
+        self.z.clear();
+        let own_start = self.cell.start;
+        let mut own_slot = 0;
+        grid.for_each_neighbour_range(p, |s, e| {
+            if s == own_start {
+                own_slot = self.index.len();
+            }
+            let run = &pos[s..e];
+            self.index.extend(s as u32..e as u32);
+            self.x.extend(run.iter().map(|q| q.x));
+            self.y.extend(run.iter().map(|q| q.y));
+            self.z.extend(run.iter().map(|q| q.z));
+        });
+        self.own_slot = own_slot;
+        let padded = self.index.len().div_ceil(LANES) * LANES;
+        self.index.resize(padded, u32::MAX);
+        self.x.resize(padded, FAR);
+        self.y.resize(padded, FAR);
+        self.z.resize(padded, FAR);
+    }
+
+    /// Calls `f(chunk, r2)` with the squared distances from `p` of each lane-sized chunk.
+    #[inline(always)]
+    fn for_each_lane_chunk(&self, p: Vec3A, f: impl FnMut(usize, [f32; LANES])) {
+        lane_distances(&self.x, &self.y, &self.z, p, f);
+    }
+
+    /// Sum of `w(r^2)` over every gathered particle, `p`'s own included; `w` must vanish on
+    /// padding (at r^2 >= 3 FAR^2), as a kernel of compact support does.
+    #[inline]
+    pub fn sum(&self, p: Vec3A, w: impl Fn(f32) -> f32) -> f32 {
+        // one partial sum per lane: f32 addition is not associative, so a single accumulator
+        // would keep the compiler from vectorizing
+        let mut acc = [0.0f32; LANES];
+        self.for_each_lane_chunk(p, |_, r2| {
+            for l in 0..LANES {
+                acc[l] += w(r2[l]);
+            }
+        });
+        acc.iter().sum()
+    }
+
+    /// Slots (indices into [`Self::index`], [`Self::x`], ...) of the gathered particles closer
+    /// to `p` than `sqrt(radius2)`, except sorted particle `i` itself (`p` must be its
+    /// position). Padded to a multiple of 4 with the slot of `i`: its offset from `p` is zero,
+    /// so it adds nothing to a pair sum weighted by the offset or the velocity difference.
+    /// The result is read with [`Self::hits`].
+    pub fn within(&mut self, p: Vec3A, radius2: f32, i: usize) {
+        let own = self.own_slot + i - self.cell.start;
+        let n = self.index.len();
+        self.hits.resize(n + 4, 0);
+        let (px, py, pz, limit) = (
+            Vec4::splat(p.x),
+            Vec4::splat(p.y),
+            Vec4::splat(p.z),
+            Vec4::splat(radius2),
+        );
+        let mut m = 0;
+        for c in (0..n).step_by(4) {
+            let dx = px - Vec4::from_slice(&self.x[c..]);
+            let dy = py - Vec4::from_slice(&self.y[c..]);
+            let dz = pz - Vec4::from_slice(&self.z[c..]);
+            let r2 = dx * dx + dy * dy + dz * dz;
+            let mut inside = r2.cmplt(limit).bitmask();
+            if own / 4 == c / 4 {
+                inside &= !(1 << (own % 4));
+            }
+            // branch-free compaction: about 15 % of the candidates are in range, in no
+            // predictable pattern
+            for l in 0..4 {
+                self.hits[m] = (c + l) as u32;
+                m += ((inside >> l) & 1) as usize;
+            }
+        }
+        let padded = m.div_ceil(4) * 4;
+        self.hits[m..padded].fill(own as u32);
+        self.hit_count = padded;
+    }
+
+    /// The slots found by the last [`Self::within`], padding included.
+    pub fn hits(&self) -> &[u32] {
+        &self.hits[..self.hit_count]
+    }
+
+    /// Sorted particle index of each slot.
+    pub fn index(&self) -> &[u32] {
+        &self.index
+    }
+
+    /// Positions of the slots, by axis.
+    pub fn x(&self) -> &[f32] {
+        &self.x
+    }
+
+    pub fn y(&self) -> &[f32] {
+        &self.y
+    }
+
+    pub fn z(&self) -> &[f32] {
+        &self.z
+    }
+}
+
+/// Calls `f(chunk, r2)` with the squared distances from `p` of each lane-sized chunk of the
+/// points `(x, y, z)` (lengths a multiple of [`LANES`]).
+#[inline(always)]
+fn lane_distances(
+    x: &[f32],
+    y: &[f32],
+    z: &[f32],
+    p: Vec3A,
+    mut f: impl FnMut(usize, [f32; LANES]),
+) {
+    let chunks = x
+        .chunks_exact(LANES)
+        .zip(y.chunks_exact(LANES))
+        .zip(z.chunks_exact(LANES));
+    for (c, ((x, y), z)) in chunks.enumerate() {
+        let (x, y, z): (&[f32; LANES], &[f32; LANES], &[f32; LANES]) = (
+            x.try_into().expect("lane chunk"),
+            y.try_into().expect("lane chunk"),
+            z.try_into().expect("lane chunk"),
+        );
+        let mut r2 = [0.0; LANES];
+        for l in 0..LANES {
+            let (dx, dy, dz) = (x[l] - p.x, y[l] - p.y, z[l] - p.z);
+            r2[l] = dx * dx + dy * dy + dz * dz;
+        }
+        f(c, r2);
     }
 }
 

@@ -5,6 +5,8 @@
 
 use std::f32::consts::PI;
 
+use glam::Vec4;
+
 /// poly6, used for density: W(r) = 315 / (64 pi h^9) (h^2 - r^2)^3.
 #[derive(Clone, Copy, Debug)]
 pub struct Poly6 {
@@ -42,6 +44,14 @@ impl Poly6 {
         let x = self.h2 - r2;
         6.0 * self.norm * x * x
     }
+
+    /// [`Self::grad_over_r`] of four squared distances at once.
+    #[inline(always)]
+    pub fn grad_over_r_x4(&self, r2: Vec4) -> Vec4 {
+        let x = Vec4::splat(self.h2) - r2;
+        let g = Vec4::splat(6.0 * self.norm) * x * x;
+        Vec4::select(r2.cmpge(Vec4::splat(self.h2)), Vec4::ZERO, g)
+    }
 }
 
 /// Gradient of the spiky kernel, used for pressure: grad W = -45 / (pi h^6) (h - r)^2 r_hat.
@@ -68,6 +78,14 @@ impl SpikyGrad {
         let x = self.h - r;
         self.norm * x * x
     }
+
+    /// [`Self::magnitude`] of four distances at once.
+    #[inline(always)]
+    pub fn magnitude_x4(&self, r: Vec4) -> Vec4 {
+        let x = Vec4::splat(self.h) - r;
+        let m = Vec4::splat(self.norm) * x * x;
+        Vec4::select(r.cmpge(Vec4::splat(self.h)), Vec4::ZERO, m)
+    }
 }
 
 /// Laplacian of the viscosity kernel: lap W = 45 / (pi h^6) (h - r).
@@ -91,6 +109,13 @@ impl ViscosityLaplacian {
             return 0.0;
         }
         self.norm * (self.h - r)
+    }
+
+    /// [`Self::lap`] of four distances at once.
+    #[inline(always)]
+    pub fn lap_x4(&self, r: Vec4) -> Vec4 {
+        let l = Vec4::splat(self.norm) * (Vec4::splat(self.h) - r);
+        Vec4::select(r.cmpge(Vec4::splat(self.h)), Vec4::ZERO, l)
     }
 }
 
@@ -199,6 +224,21 @@ mod tests {
                 "r = {r}: {dw} vs {ours}"
             );
         }
+    }
+
+    /// The four-lane forms used by the force loop evaluate the same formulas.
+    #[test]
+    fn four_lane_kernels_match_scalar_ones() {
+        let k = Kernels::new(0.08);
+        let r = Vec4::new(0.0, 0.031, 0.0799, 0.08);
+        let r2 = r * r;
+        for l in 0..4 {
+            let (s, s2) = (r[l], r2[l]);
+            assert_eq!(k.poly6.grad_over_r_x4(r2)[l], k.poly6.grad_over_r(s2));
+            assert_eq!(k.spiky.magnitude_x4(r)[l], k.spiky.magnitude(s));
+            assert_eq!(k.visc.lap_x4(r)[l], k.visc.lap(s));
+        }
+        assert_eq!(k.visc.lap_x4(Vec4::splat(0.2)), Vec4::ZERO);
     }
 
     #[test]

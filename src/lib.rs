@@ -3,7 +3,8 @@
 //! Where things are: `kernels` (Müller 2003 kernels), `grid` (neighbour search), `solver`
 //! (WCSPH step and no-penetration guard), `wall` (meshes, topology, voxelizer, plane
 //! reconstruction, wall weights, query), `scene` (scene files), `setup` (scene -> solver),
-//! `run` (time loop, frames, summary), `io` (PLY frames).
+//! `run` (time loop, frames, summary), `io` (PLY frames), `bench` (the dam-break benchmark).
+pub mod bench;
 pub mod grid;
 pub mod io;
 pub mod kernels;

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
+use polywall::bench::{run_bench, BenchOptions};
 use polywall::run::{run, RunOptions};
 use polywall::scene::Scene;
 use polywall::setup::Simulation;
@@ -39,6 +40,27 @@ enum Command {
         /// No progress display.
         #[arg(long)]
         quiet: bool,
+    },
+    /// Time the peer's dam break (tank 4 x 3 x 1.5 m, WCSPH, fixed dt) after warm-up steps.
+    Bench {
+        /// Fluid particles (the nearest cube n^3; 27,000 is the peer's r = 0.02 m case).
+        #[arg(long, default_value_t = 27_000)]
+        particles: usize,
+        /// Timed steps.
+        #[arg(long, default_value_t = 100)]
+        steps: usize,
+        /// Untimed steps before the timed ones.
+        #[arg(long, default_value_t = 50)]
+        warmup: usize,
+        /// Fixed time step in seconds (default: 0.5 ms x r / 0.02 m).
+        #[arg(long)]
+        dt: Option<f64>,
+        /// Worker threads, 0 = all cores.
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Print the report as one JSON object.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -102,6 +124,28 @@ fn real_main() -> Result<()> {
                 summary.particles_inside_walls,
                 out_dir.display()
             );
+            Ok(())
+        }
+        Command::Bench {
+            particles,
+            steps,
+            warmup,
+            dt,
+            threads,
+            json,
+        } => {
+            init_threads(threads)?;
+            let report = run_bench(&BenchOptions {
+                particles,
+                steps,
+                warmup,
+                dt,
+            })?;
+            if json {
+                println!("{}", serde_json::to_string(&report)?);
+            } else {
+                report.print();
+            }
             Ok(())
         }
     }

@@ -7,10 +7,10 @@
 
 use std::time::Instant;
 
-use glam::Vec3A;
+use glam::{Vec3A, Vec4};
 use rayon::prelude::*;
 
-use crate::grid::{permute, NeighbourGrid};
+use crate::grid::{permute, NeighbourGrid, Neighbourhood};
 use crate::kernels::Kernels;
 use crate::wall::{weights, DiscreteBoundary};
 
@@ -262,15 +262,9 @@ impl Solver {
             .zip(self.particles.pressure.par_iter_mut())
             .enumerate()
             .with_min_len(256)
-            .for_each(|(i, (rho, p))| {
-                let xi = pos[i];
-                let mut sum = 0.0;
-                grid.for_each_neighbour_range(xi, |s, e| {
-                    for xj in &pos[s..e] {
-                        sum += k.poly6.w_r2((*xj - xi).length_squared());
-                    }
-                });
-                let mut r = mass * sum;
+            .for_each_init(Neighbourhood::default, |nb, (i, (rho, p))| {
+                nb.gather(grid, pos, i);
+                let mut r = mass * nb.sum(pos[i], |r2| k.poly6.w_r2(r2));
                 for ws in samples {
                     r += weights::density(ws.d[i] / h, rho0); // eq. 8-10
                 }
@@ -304,40 +298,56 @@ impl Solver {
         acc.par_iter_mut()
             .enumerate()
             .with_min_len(256)
-            .for_each(|(i, acc)| {
+            .for_each_init(Neighbourhood::default, |nb, (i, acc)| {
                 let (xi, vi, pi, rho_i) = (pos[i], vel[i], pr[i], rho[i]);
                 let pi_over_rho2 = pi / (rho_i * rho_i);
                 // accumulated as accelerations
                 let mut a = Vec3A::ZERO;
-                grid.for_each_neighbour_range(xi, |s, e| {
-                    for j in s..e {
-                        let rij = xi - pos[j];
-                        let r2 = rij.length_squared();
-                        if r2 >= h2 || j == i {
-                            continue;
-                        }
-                        let r = r2.sqrt().max(1e-9);
-                        let vij = vi - vel[j];
-                        if consistent {
-                            // -m (p_i/rho_i^2 + p_j/rho_j^2) grad W, grad W = -g(r) r_vec
-                            let pj = pr[j] / (rho[j] * rho[j]);
-                            a += rij * (mass * (pi_over_rho2 + pj) * k.poly6.grad_over_r(r2));
-                        } else {
-                            // eq. 6: -sum m (p_i + p_j) / (2 rho_j) grad W_spiky, divided by rho_i
-                            let w = 0.5 * (pi + pr[j]) * mass / (rho[j] * rho_i);
-                            a += rij * (w * k.spiky.magnitude(r) / r);
-                        }
-                        // eq. 7: mu sum m (v_j - v_i) / rho_j lap W, divided by rho_i
-                        a -= vij * (mu * mass / (rho[j] * rho_i) * k.visc.lap(r));
+                nb.gather(grid, pos, i);
+                nb.within(xi, h2, i);
+                let hits = nb.hits();
+                // four neighbours at a time (SSE lanes); padding entries contribute zero
+                let (vix, viy, viz) = (Vec4::splat(vi.x), Vec4::splat(vi.y), Vec4::splat(vi.z));
+                let (mut ax, mut ay, mut az) = (Vec4::ZERO, Vec4::ZERO, Vec4::ZERO);
+                for q in hits.chunks_exact(4) {
+                    let slot = [0, 1, 2, 3].map(|l| q[l] as usize);
+                    let j = slot.map(|s| nb.index()[s] as usize);
+                    let vj = j.map(|j| vel[j]);
+                    let rho_j = Vec4::from_array(j.map(|j| rho[j]));
+                    let p_j = Vec4::from_array(j.map(|j| pr[j]));
+                    let dx = Vec4::splat(xi.x) - Vec4::from_array(slot.map(|s| nb.x()[s]));
+                    let dy = Vec4::splat(xi.y) - Vec4::from_array(slot.map(|s| nb.y()[s]));
+                    let dz = Vec4::splat(xi.z) - Vec4::from_array(slot.map(|s| nb.z()[s]));
+                    let r2 = dx * dx + dy * dy + dz * dz;
+                    let r = r2.sqrt().max(Vec4::splat(1e-9));
+                    let vx = vix - Vec4::from_array(vj.map(|v| v.x));
+                    let vy = viy - Vec4::from_array(vj.map(|v| v.y));
+                    let vz = viz - Vec4::from_array(vj.map(|v| v.z));
+                    let pressure = if consistent {
+                        // -m (p_i/rho_i^2 + p_j/rho_j^2) grad W, grad W = -g(r) r_vec
+                        let pj = p_j / (rho_j * rho_j);
+                        mass * (pi_over_rho2 + pj) * k.poly6.grad_over_r_x4(r2)
+                    } else {
+                        // eq. 6: -sum m (p_i + p_j) / (2 rho_j) grad W_spiky, divided by rho_i
+                        let w = 0.5 * (pi + p_j) * mass / (rho_j * rho_i);
+                        w * k.spiky.magnitude_x4(r) / r
+                    };
+                    // eq. 7: mu sum m (v_j - v_i) / rho_j lap W, divided by rho_i
+                    let visc = mu * mass / (rho_j * rho_i) * k.visc.lap_x4(r);
+                    let mut along = pressure;
+                    if av > 0.0 {
                         // Monaghan's artificial viscosity on approaching pairs only
-                        let approach = vij.dot(rij);
-                        if av > 0.0 && approach < 0.0 {
-                            let mu_ij = h * approach / (r2 + 0.01 * h2);
-                            let pi_ij = -av * c * mu_ij / (0.5 * (rho_i + rho[j]));
-                            a += rij * (mass * pi_ij * k.spiky.magnitude(r) / r);
-                        }
+                        let approach = vx * dx + vy * dy + vz * dz;
+                        let mu_ij = h * approach / (r2 + 0.01 * h2);
+                        let pi_ij = -av * c * mu_ij / (0.5 * (rho_i + rho_j));
+                        let art = mass * pi_ij * k.spiky.magnitude_x4(r) / r;
+                        along += Vec4::select(approach.cmplt(Vec4::ZERO), art, Vec4::ZERO);
                     }
-                });
+                    ax += dx * along - vx * visc;
+                    ay += dy * along - vy * visc;
+                    az += dz * along - vz * visc;
+                }
+                a += Vec3A::new(ax.element_sum(), ay.element_sum(), az.element_sum());
                 for (wall, ws) in walls.iter().zip(samples) {
                     let d = ws.d[i];
                     if d >= h {

@@ -1,0 +1,93 @@
+#!/usr/bin/env bash
+# Side-by-side throughput of polywall and SPlisHSPlasH (WCSPH) on the peer's dam break.
+#
+#   bash bench/compare.sh                 # 27k and 157k particles, 1 and 2 threads, 2 rounds
+#   SIZES=small THREADS=1 ROUNDS=3 bash bench/compare.sh
+#   BH=1 bash bench/compare.sh            # peer boundary: 0 Akinci particles (default, its
+#                                         # fastest at 27k), 1 density map, 2 volume map (maps
+#                                         # take minutes to build on a first run)
+#
+# The machine may be shared, so the two programs are run alternately (polywall, peer,
+# polywall, peer, ...) with the same warm-up and timed windows as the peer's run_all.sh, both
+# timed by the median step, and /proc/loadavg is printed with every run. The peer script is
+# copied from PEERS_SRC (default ../shared/peers next to the repository) to target/peers, where
+# it creates its own venv with pysplishsplash on first use. Raw JSON: target/compare/.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+SIZES="${SIZES:-small large}"
+THREADS="${THREADS:-1 2}"
+ROUNDS="${ROUNDS:-2}"
+BH="${BH:-0}"
+PEERS_SRC="${PEERS_SRC:-$ROOT/../shared/peers}"
+PEERS="$ROOT/target/peers"
+OUT="$ROOT/target/compare"
+
+cargo build --release --locked --quiet
+POLYWALL="$ROOT/target/release/polywall"
+
+if [ ! -d "$PEERS/splishsplash" ]; then
+  [ -d "$PEERS_SRC/splishsplash" ] || { echo "peer scripts not found in $PEERS_SRC (set PEERS_SRC)" >&2; exit 1; }
+  mkdir -p "$PEERS" && cp -r "$PEERS_SRC/splishsplash" "$PEERS/" && chmod -R u+w "$PEERS"
+fi
+PY="$PEERS/.venv/bin/python"
+if ! "$PY" -c 'import importlib.metadata as m, sys; sys.exit(m.version("pySPlisHSPlasH") != "2.19.0")' 2>/dev/null; then
+  echo "== creating $PEERS/.venv (pysplishsplash 2.19.0, numpy)"
+  python3 -m venv "$PEERS/.venv"
+  "$PEERS/.venv/bin/pip" install -q "pysplishsplash==2.19.0" numpy
+fi
+# The wheel's bundled libGLdispatch clashes with the system libGL on Debian (see the peer's
+# run_all.sh): preload the system copy when a plain import fails.
+if ! "$PY" -c 'import pysplishsplash' >/dev/null 2>&1; then
+  for c in /lib/x86_64-linux-gnu/libGLdispatch.so.0 /usr/lib/x86_64-linux-gnu/libGLdispatch.so.0; do
+    [ -e "$c" ] && export LD_PRELOAD="$c" && break
+  done
+  "$PY" -c 'import pysplishsplash' >/dev/null 2>&1 || { echo "cannot import pysplishsplash (apt-get install libgl1)" >&2; exit 1; }
+fi
+export OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
+(cd "$PEERS/splishsplash" && "$PY" make_scenes.py >/dev/null)
+mkdir -p "$OUT"
+
+# size -> particles, dt, warm-up steps, timed steps (the peer's make_scenes.py / run_all.sh)
+params() {
+  case "$1" in
+    small) echo "27000 0.0005 50 150" ;;
+    large) echo "157464 0.0003 20 60" ;;
+    *) echo "unknown size $1 (small, large)" >&2; exit 1 ;;
+  esac
+}
+
+for size in $SIZES; do
+  read -r n dt warm steps <<<"$(params "$size")"
+  for thr in $THREADS; do
+    for round in $(seq 1 "$ROUNDS"); do
+      tag="${size}_t${thr}_r${round}"
+      echo "-- polywall $tag  load $(cut -d' ' -f1-3 /proc/loadavg)"
+      "$POLYWALL" bench --particles "$n" --dt "$dt" --warmup "$warm" --steps "$steps" \
+        --threads "$thr" --json >"$OUT/polywall_$tag.json"
+      echo "-- peer     $tag  load $(cut -d' ' -f1-3 /proc/loadavg)"
+      (cd "$PEERS/splishsplash" && OMP_NUM_THREADS="$thr" "$PY" sph_run.py bench \
+        "db_${size}_wcsph_bh${BH}" --out "$OUT/peer_$tag.json" --warmup "$warm" --steps "$steps" \
+        >"$OUT/peer_$tag.log" 2>&1) || { echo "peer run failed: $OUT/peer_$tag.log" >&2; exit 1; }
+    done
+  done
+done
+
+"$PY" - "$OUT" "$SIZES" "$THREADS" "$ROUNDS" <<'PYEOF'
+import json, statistics, sys
+out, sizes, threads, rounds = sys.argv[1], sys.argv[2].split(), sys.argv[3].split(), int(sys.argv[4])
+print("\n| size | threads | polywall particle-steps/s | SPlisHSPlasH particle-steps/s | ratio | loadavg (1 min) at each run |")
+print("|---|---|---|---|---|---|")
+for s in sizes:
+    for t in threads:
+        ours, peer, loads = [], [], []
+        for r in range(1, rounds + 1):
+            tag = f"{s}_t{t}_r{r}"
+            o = json.load(open(f"{out}/polywall_{tag}.json"))
+            p = json.load(open(f"{out}/peer_{tag}.json"))
+            ours.append(o["particle_steps_per_second"])
+            peer.append(p["particle_steps_per_s"])
+            loads.append(o["load_average"].split()[0])
+        a, b = statistics.median(ours), statistics.median(peer)
+        print(f"| {s} ({o['particles']}) | {t} | {a:.3e} | {b:.3e} | {a / b:.2f} | {', '.join(loads)} |")
+PYEOF

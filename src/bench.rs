@@ -1,0 +1,186 @@
+//! `polywall bench`: the dam break of the SPlisHSPlasH reference runs
+//! (`shared/peers/splishsplash/make_scenes.py`), timed after warm-up steps.
+//!
+//! The peer's tank is 4 x 3 x 1.5 m with y up; here z is up, so the tank is 4 m long (x),
+//! 1.5 m deep (y) and 3 m high (z). The fluid is a cube of 1.2 m whose lattice starts 2r from
+//! the x = 0 wall and the floor (first centres at 3r, as in the peer) and is centred in y.
+//! WCSPH with the peer's stiffness k = 50000 in p = k ((rho/rho0)^7 - 1): our Tait B = rho0 c^2
+//! / 7 equals k for c = sqrt(7 k / rho0). Fixed step, r = 0.6 m / n for n^3 particles.
+
+use std::time::Instant;
+
+use anyhow::{ensure, Result};
+use serde::Serialize;
+
+use crate::run::PhaseSeconds;
+use crate::scene::Scene;
+use crate::setup::Simulation;
+use crate::solver::PhaseTimes;
+
+/// Edge of the fluid cube (m).
+const FLUID_EDGE: f64 = 1.2;
+/// The peer's WCSPH stiffness k (Pa).
+const STIFFNESS: f64 = 50_000.0;
+const RHO0: f64 = 1000.0;
+
+pub struct BenchOptions {
+    /// Wanted particle count; the lattice has the nearest n^3.
+    pub particles: usize,
+    pub steps: usize,
+    pub warmup: usize,
+    /// Fixed time step; `None` keeps the peer's acoustic Courant number c dt / (2r) = 0.23 of
+    /// its 27k case (dt = 0.5 ms at r = 0.02).
+    pub dt: Option<f64>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchReport {
+    pub particles: usize,
+    pub particle_radius: f64,
+    pub time_step: f64,
+    pub warmup_steps: usize,
+    pub steps: usize,
+    pub threads: usize,
+    /// Particles divided by the median step time (the peer's measure: robust to the odd step
+    /// lost to other load on a shared machine).
+    pub particle_steps_per_second: f64,
+    /// Median and mean wall-clock seconds per timed step.
+    pub seconds_per_step: f64,
+    pub mean_seconds_per_step: f64,
+    /// Mean seconds per step in each solver phase (timed steps only).
+    pub seconds_per_step_by_phase: PhaseSeconds,
+    /// Peak resident set (VmHWM) of the process, set-up included.
+    pub peak_rss_bytes: u64,
+    pub peak_rss_bytes_per_particle: f64,
+    pub wall_voxels: usize,
+    /// Heap bytes of the walls' discrete boundaries (voxels, planes, lookup tables).
+    pub wall_bytes: usize,
+    /// /proc/loadavg when the timed steps ended (the machine may be shared).
+    pub load_average: String,
+}
+
+/// The dam-break scene with `n^3` fluid particles at spacing `FLUID_EDGE / n`.
+pub fn dam_break_scene(n: usize, dt: f64) -> Result<Scene> {
+    let r = FLUID_EDGE / (2.0 * n as f64);
+    let c = (7.0 * STIFFNESS / RHO0).sqrt();
+    let (x0, z0) = (2.0 * r, 2.0 * r);
+    let y0 = 0.5 * (1.5 - FLUID_EDGE);
+    let e = FLUID_EDGE;
+    let text = format!(
+        "[simulation]\nparticle_radius = {r:e}\ntime_step = {dt:e}\ngravity = [0.0, 0.0, -9.81]\n\
+         [fluid]\ndensity = {RHO0:e}\nviscosity = 0.01\nspeed_of_sound = {c:e}\n\
+         [[fluid_block]]\nmin = [{x0:e}, {y0:e}, {z0:e}]\nmax = [{:e}, {:e}, {:e}]\n\
+         [[wall]]\nbox = {{ min = [0.0, 0.0, 0.0], max = [4.0, 1.5, 3.0] }}\n",
+        x0 + e,
+        y0 + e,
+        z0 + e
+    );
+    Scene::from_toml(&text).map_err(|e| anyhow::anyhow!("bench scene: {e}"))
+}
+
+/// Peak and current resident set from /proc/self/status (0 where unavailable).
+fn peak_rss_bytes() -> u64 {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+        .map_or(0, |kb| kb * 1024)
+}
+
+fn per_step(t: PhaseTimes, steps: usize) -> PhaseSeconds {
+    let s = steps as f64;
+    PhaseSeconds {
+        neighbour_search: t.neighbour_search / s,
+        wall_query: t.wall_query / s,
+        density: t.density / s,
+        forces: t.forces / s,
+        integration: t.integration / s,
+    }
+}
+
+pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
+    ensure!(opts.particles > 0, "--particles must be at least 1");
+    ensure!(opts.steps > 0, "--steps must be at least 1");
+    let n = (opts.particles as f64).cbrt().round().max(1.0) as usize;
+    let r = FLUID_EDGE / (2.0 * n as f64);
+    let dt = opts.dt.unwrap_or(0.0005 * r / 0.02);
+    ensure!(dt.is_finite() && dt > 0.0, "--dt must be a positive number");
+    let mut sim = Simulation::from_scene(&dam_break_scene(n, dt)?)?;
+    for _ in 0..opts.warmup {
+        sim.step(f32::MAX);
+    }
+    sim.solver.timings = PhaseTimes::default();
+    let particles = sim.solver.particles.len();
+    let mut step_seconds: Vec<f64> = (0..opts.steps)
+        .map(|_| {
+            let start = Instant::now();
+            sim.step(f32::MAX);
+            start.elapsed().as_secs_f64()
+        })
+        .collect();
+    let mean = step_seconds.iter().sum::<f64>() / opts.steps as f64;
+    step_seconds.sort_by(f64::total_cmp);
+    let median = step_seconds[opts.steps / 2];
+    let peak = peak_rss_bytes();
+    let walls = &sim.solver.walls;
+    Ok(BenchReport {
+        particles,
+        particle_radius: r,
+        time_step: dt,
+        warmup_steps: opts.warmup,
+        steps: opts.steps,
+        threads: rayon::current_num_threads(),
+        particle_steps_per_second: particles as f64 / median,
+        seconds_per_step: median,
+        mean_seconds_per_step: mean,
+        seconds_per_step_by_phase: per_step(sim.solver.timings, opts.steps),
+        peak_rss_bytes: peak,
+        peak_rss_bytes_per_particle: peak as f64 / particles.max(1) as f64,
+        wall_voxels: walls.iter().map(|w| w.boundary.voxel_count()).sum(),
+        wall_bytes: walls.iter().map(|w| w.boundary.heap_bytes()).sum(),
+        load_average: std::fs::read_to_string("/proc/loadavg")
+            .unwrap_or_default()
+            .trim()
+            .to_string(),
+    })
+}
+
+impl BenchReport {
+    /// Human-readable lines for the terminal.
+    pub fn print(&self) {
+        let p = &self.seconds_per_step_by_phase;
+        let total = self.mean_seconds_per_step;
+        println!(
+            "dam break: {} particles, r = {:.6} m, dt = {:.6} s, {} threads, {} warm-up + {} timed steps",
+            self.particles, self.particle_radius, self.time_step, self.threads, self.warmup_steps, self.steps
+        );
+        println!(
+            "{:.3e} particle-steps/s; per step {:.3} ms median, {:.3} ms mean:",
+            self.particle_steps_per_second,
+            1e3 * self.seconds_per_step,
+            1e3 * total
+        );
+        for (name, s) in [
+            ("neighbour search", p.neighbour_search),
+            ("wall query", p.wall_query),
+            ("density", p.density),
+            ("forces", p.forces),
+            ("integration", p.integration),
+        ] {
+            println!(
+                "  {name:<17} {:8.3} ms  {:5.1} %",
+                1e3 * s,
+                100.0 * s / total
+            );
+        }
+        println!(
+            "peak RSS {:.1} MB = {:.0} bytes per particle (walls: {} voxels, {:.1} MB); load {}",
+            self.peak_rss_bytes as f64 / 1e6,
+            self.peak_rss_bytes_per_particle,
+            self.wall_voxels,
+            self.wall_bytes as f64 / 1e6,
+            self.load_average
+        );
+    }
+}
