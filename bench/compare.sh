@@ -38,7 +38,7 @@ if ! "$PY" -c 'import importlib.metadata as m, sys; sys.exit(m.version("pySPlisH
 fi
 # The wheel's bundled libGLdispatch clashes with the system libGL on Debian (see the peer's
 # run_all.sh): preload the system copy when a plain import fails.
-if ! "$PY" -c 'import pysplishsplash' >/dev/null 2>&1; then
+if ! ( "$PY" -c 'import pysplishsplash' ) >/dev/null 2>&1; then
   for c in /lib/x86_64-linux-gnu/libGLdispatch.so.0 /usr/lib/x86_64-linux-gnu/libGLdispatch.so.0; do
     [ -e "$c" ] && export LD_PRELOAD="$c" && break
   done

@@ -186,6 +186,24 @@ impl NeighbourGrid {
 /// distance loops run over whole lanes (two SSE or one AVX register of f32).
 pub const LANES: usize = 8;
 
+/// For each 4-bit mask, the set lanes in increasing order (then zeros).
+const PASSING_LANES: [[u32; 4]; 16] = {
+    let mut table = [[0; 4]; 16];
+    let mut mask = 0;
+    while mask < 16 {
+        let (mut lane, mut k) = (0, 0);
+        while lane < 4 {
+            if mask & (1 << lane) != 0 {
+                table[mask][k] = lane as u32;
+                k += 1;
+            }
+            lane += 1;
+        }
+        mask += 1;
+    }
+    table
+};
+
 /// Padding slots sit this far away, so that every distance test on them fails (its square,
 /// summed over three axes, stays finite in f32).
 const FAR: f32 = 1e15;
@@ -279,21 +297,26 @@ impl Neighbourhood {
             Vec4::splat(radius2),
         );
         let mut m = 0;
-        for c in (0..n).step_by(4) {
-            let dx = px - Vec4::from_slice(&self.x[c..]);
-            let dy = py - Vec4::from_slice(&self.y[c..]);
-            let dz = pz - Vec4::from_slice(&self.z[c..]);
+        let chunks = self
+            .x
+            .chunks_exact(4)
+            .zip(self.y.chunks_exact(4))
+            .zip(self.z.chunks_exact(4));
+        for (c, ((x, y), z)) in chunks.enumerate() {
+            let dx = px - Vec4::from_slice(x);
+            let dy = py - Vec4::from_slice(y);
+            let dz = pz - Vec4::from_slice(z);
             let r2 = dx * dx + dy * dy + dz * dz;
             let mut inside = r2.cmplt(limit).bitmask();
-            if own / 4 == c / 4 {
+            if own / 4 == c {
                 inside &= !(1 << (own % 4));
             }
-            // branch-free compaction: about 15 % of the candidates are in range, in no
-            // predictable pattern
-            for l in 0..4 {
-                self.hits[m] = (c + l) as u32;
-                m += ((inside >> l) & 1) as usize;
-            }
+            // branch-free compaction (about 15 % of the candidates are in range, in no
+            // predictable pattern): write the passing lanes' slots in one go
+            let base = (4 * c) as u32;
+            let lanes = PASSING_LANES[inside as usize].map(|l| base + l);
+            self.hits[m..m + 4].copy_from_slice(&lanes);
+            m += inside.count_ones() as usize;
         }
         let padded = m.div_ceil(4) * 4;
         self.hits[m..padded].fill(own as u32);
@@ -393,6 +416,45 @@ mod tests {
                 .filter(|&j| (sorted[j] - p).length_squared() < h * h)
                 .collect();
             assert_eq!(found, brute, "particle {i}");
+        }
+    }
+
+    /// The gathered neighbourhood finds the same neighbours as an O(n^2) scan (itself
+    /// excluded), and pads with the particle itself to a multiple of 4.
+    #[test]
+    fn neighbourhood_finds_all_neighbours_within_h() {
+        let mut seed = 11;
+        let h = 0.1;
+        let pts: Vec<Vec3A> = (0..1500)
+            .map(|_| Vec3A::new(lcg(&mut seed), lcg(&mut seed) * 0.5, lcg(&mut seed) * 0.3))
+            .collect();
+        let mut grid = NeighbourGrid::new(h);
+        grid.build(&pts);
+        let mut sorted = pts.clone();
+        permute(&mut sorted, &mut Vec::new(), grid.order());
+        let mut nb = Neighbourhood::default();
+        for (i, &p) in sorted.iter().enumerate() {
+            nb.gather(&grid, &sorted, i);
+            nb.within(p, h * h, i);
+            let hits = nb.hits();
+            assert_eq!(hits.len() % 4, 0);
+            let mut found: Vec<usize> = hits
+                .iter()
+                .map(|&s| nb.index()[s as usize] as usize)
+                .collect();
+            let pad = found.iter().rev().take_while(|&&j| j == i).count();
+            assert!(pad < 4, "particle {i}: {pad} padding entries");
+            found.truncate(found.len() - pad);
+            found.sort_unstable();
+            let brute: Vec<usize> = (0..sorted.len())
+                .filter(|&j| j != i && (sorted[j] - p).length_squared() < h * h)
+                .collect();
+            assert_eq!(found, brute, "particle {i}");
+            for &s in hits {
+                let q = sorted[nb.index()[s as usize] as usize];
+                let s = s as usize;
+                assert_eq!((nb.x()[s], nb.y()[s], nb.z()[s]), (q.x, q.y, q.z));
+            }
         }
     }
 
