@@ -10,7 +10,7 @@ use std::time::Instant;
 use glam::{Vec3A, Vec4};
 use rayon::prelude::*;
 
-use crate::grid::{permute, NeighbourGrid, Neighbourhood};
+use crate::grid::{permute, NeighbourGrid, Neighbourhood, ReachMap};
 use crate::kernels::Kernels;
 use crate::wall::{weights, DiscreteBoundary};
 
@@ -150,6 +150,8 @@ pub struct Solver {
     pub particles: Particles,
     pub walls: Vec<SolverWall>,
     grid: NeighbourGrid,
+    /// Per wall: where a particle may be within reach of a voxel (most are not).
+    wall_reach: Vec<ReachMap>,
     samples: Vec<WallSamples>,
     scratch_v3: Vec<Vec3A>,
     scratch_f: Vec<f32>,
@@ -168,7 +170,15 @@ impl Solver {
     pub fn new(params: Params, particles: Particles, walls: Vec<SolverWall>) -> Self {
         let kernels = Kernels::new(params.h);
         let samples = walls.iter().map(|_| WallSamples::default()).collect();
+        let wall_reach = walls
+            .iter()
+            .map(|w| {
+                let b = &w.boundary;
+                ReachMap::new(b.voxels().iter().map(|v| v.centre), b.reach() as f32)
+            })
+            .collect();
         Self {
+            wall_reach,
             grid: NeighbourGrid::new(params.h),
             params,
             kernels,
@@ -229,23 +239,26 @@ impl Solver {
     fn query_walls(&mut self) {
         let n = self.particles.len();
         let pos = &self.particles.pos;
-        for (wall, s) in self.walls.iter().zip(self.samples.iter_mut()) {
+        let walls = self.walls.iter().zip(&self.wall_reach);
+        for ((wall, reach), s) in walls.zip(self.samples.iter_mut()) {
             s.d.resize(n, f32::INFINITY);
             s.normal.resize(n, Vec3A::ZERO);
             s.d.par_iter_mut()
                 .zip(s.normal.par_iter_mut())
                 .zip(pos.par_iter())
                 .with_min_len(512)
-                .for_each(|((d, nrm), &p)| match wall.boundary.query(p) {
-                    Some(w) if w.two_sided && w.d < 0.0 => {
-                        *d = -w.d;
-                        *nrm = -w.normal;
+                .for_each(|((d, nrm), &p)| {
+                    match reach.may_reach(p).then(|| wall.boundary.query(p)).flatten() {
+                        Some(w) if w.two_sided && w.d < 0.0 => {
+                            *d = -w.d;
+                            *nrm = -w.normal;
+                        }
+                        Some(w) => {
+                            *d = w.d;
+                            *nrm = w.normal;
+                        }
+                        None => *d = f32::INFINITY,
                     }
-                    Some(w) => {
-                        *d = w.d;
-                        *nrm = w.normal;
-                    }
-                    None => *d = f32::INFINITY,
                 });
         }
     }
@@ -323,24 +336,28 @@ impl Solver {
                     let vx = vix - Vec4::from_array(vj.map(|v| v.x));
                     let vy = viy - Vec4::from_array(vj.map(|v| v.y));
                     let vz = viz - Vec4::from_array(vj.map(|v| v.z));
+                    // one division per term family (divisions dominate the lane arithmetic)
+                    let inv_rho_j = Vec4::ONE / rho_j;
                     let pressure = if consistent {
                         // -m (p_i/rho_i^2 + p_j/rho_j^2) grad W, grad W = -g(r) r_vec
-                        let pj = p_j / (rho_j * rho_j);
+                        let pj = p_j * inv_rho_j * inv_rho_j;
                         mass * (pi_over_rho2 + pj) * k.poly6.grad_over_r_x4(r2)
                     } else {
                         // eq. 6: -sum m (p_i + p_j) / (2 rho_j) grad W_spiky, divided by rho_i
-                        let w = 0.5 * (pi + p_j) * mass / (rho_j * rho_i);
+                        let w = (0.5 * mass / rho_i) * (pi + p_j) * inv_rho_j;
                         w * k.spiky.magnitude_x4(r) / r
                     };
                     // eq. 7: mu sum m (v_j - v_i) / rho_j lap W, divided by rho_i
-                    let visc = mu * mass / (rho_j * rho_i) * k.visc.lap_x4(r);
+                    let visc = (mu * mass / rho_i) * inv_rho_j * k.visc.lap_x4(r);
                     let mut along = pressure;
                     if av > 0.0 {
-                        // Monaghan's artificial viscosity on approaching pairs only
+                        // Monaghan's artificial viscosity on approaching pairs only:
+                        // m Pi_ij |grad W| / r, Pi_ij = -alpha c mu_ij / rho_ij,
+                        // mu_ij = h (v_ij . r_ij) / (r^2 + 0.01 h^2), rho_ij = (rho_i + rho_j) / 2
                         let approach = vx * dx + vy * dy + vz * dz;
-                        let mu_ij = h * approach / (r2 + 0.01 * h2);
-                        let pi_ij = -av * c * mu_ij / (0.5 * (rho_i + rho_j));
-                        let art = mass * pi_ij * k.spiky.magnitude_x4(r) / r;
+                        let num = (-mass * av * c * h) * approach * k.spiky.magnitude_x4(r);
+                        let den = (r2 + 0.01 * h2) * (0.5 * (rho_i + rho_j)) * r;
+                        let art = num / den;
                         along += Vec4::select(approach.cmplt(Vec4::ZERO), art, Vec4::ZERO);
                     }
                     ax += dx * along - vx * visc;
