@@ -38,7 +38,7 @@ if ! "$PY" -c 'import importlib.metadata as m, sys; sys.exit(m.version("pySPlisH
 fi
 # The wheel's bundled libGLdispatch clashes with the system libGL on Debian (see the peer's
 # run_all.sh): preload the system copy when a plain import fails.
-if ! ( "$PY" -c 'import pysplishsplash' ) >/dev/null 2>&1; then
+if ! ( "$PY" -c 'import pysplishsplash' || exit 1 ) >/dev/null 2>&1; then
   for c in /lib/x86_64-linux-gnu/libGLdispatch.so.0 /usr/lib/x86_64-linux-gnu/libGLdispatch.so.0; do
     [ -e "$c" ] && export LD_PRELOAD="$c" && break
   done
@@ -76,18 +76,21 @@ done
 "$PY" - "$OUT" "$SIZES" "$THREADS" "$ROUNDS" <<'PYEOF'
 import json, statistics, sys
 out, sizes, threads, rounds = sys.argv[1], sys.argv[2].split(), sys.argv[3].split(), int(sys.argv[4])
-print("\n| size | threads | polywall particle-steps/s | SPlisHSPlasH particle-steps/s | ratio | loadavg (1 min) at each run |")
-print("|---|---|---|---|---|---|")
+print("\nparticle-steps/s = particles / median step (wall clock); CPU ratio = peer CPU s per step / ours")
+print("\n| size | threads | polywall particle-steps/s | SPlisHSPlasH particle-steps/s | ratio | CPU ratio | loadavg (1 min) at each run |")
+print("|---|---|---|---|---|---|---|")
 for s in sizes:
     for t in threads:
-        ours, peer, loads = [], [], []
+        ours, peer, cpu, loads = [], [], [], []
         for r in range(1, rounds + 1):
             tag = f"{s}_t{t}_r{r}"
             o = json.load(open(f"{out}/polywall_{tag}.json"))
             p = json.load(open(f"{out}/peer_{tag}.json"))
             ours.append(o["particle_steps_per_second"])
             peer.append(p["particle_steps_per_s"])
+            cpu.append(p["step_cpu_median_s"] / o["cpu_seconds_per_step"])
             loads.append(o["load_average"].split()[0])
         a, b = statistics.median(ours), statistics.median(peer)
-        print(f"| {s} ({o['particles']}) | {t} | {a:.3e} | {b:.3e} | {a / b:.2f} | {', '.join(loads)} |")
+        c = statistics.median(cpu)
+        print(f"| {s} ({o['particles']}) | {t} | {a:.3e} | {b:.3e} | {a / b:.2f} | {c:.2f} | {', '.join(loads)} |")
 PYEOF

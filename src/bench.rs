@@ -47,11 +47,16 @@ pub struct BenchReport {
     /// Median and mean wall-clock seconds per timed step.
     pub seconds_per_step: f64,
     pub mean_seconds_per_step: f64,
+    /// Process CPU time per timed step, all threads (less sensitive to other load than wall
+    /// time at one thread; 10 ms resolution over the whole window).
+    pub cpu_seconds_per_step: f64,
     /// Mean seconds per step in each solver phase (timed steps only).
     pub seconds_per_step_by_phase: PhaseSeconds,
     /// Peak resident set (VmHWM) of the process, set-up included.
     pub peak_rss_bytes: u64,
     pub peak_rss_bytes_per_particle: f64,
+    /// Resident set (VmRSS) after the timed steps, per particle.
+    pub rss_bytes_per_particle: f64,
     pub wall_voxels: usize,
     /// Heap bytes of the walls' discrete boundaries (voxels, planes, lookup tables).
     pub wall_bytes: usize,
@@ -78,14 +83,29 @@ pub fn dam_break_scene(n: usize, dt: f64) -> Result<Scene> {
     Scene::from_toml(&text).map_err(|e| anyhow::anyhow!("bench scene: {e}"))
 }
 
-/// Peak and current resident set from /proc/self/status (0 where unavailable).
-fn peak_rss_bytes() -> u64 {
+/// A `Vm...:` line of /proc/self/status in bytes (0 where unavailable).
+fn status_bytes(key: &str) -> u64 {
     let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
     status
         .lines()
-        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .find_map(|l| l.strip_prefix(key))
         .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
         .map_or(0, |kb| kb * 1024)
+}
+
+/// CPU seconds (user + system) this process has used, from /proc/self/stat (0 where
+/// unavailable). Clock ticks are 1/100 s on Linux.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // fields after the parenthesised command name; utime and stime are fields 14 and 15
+    let after = stat.rsplit_once(')').map_or("", |(_, rest)| rest);
+    let ticks: Vec<f64> = after
+        .split_whitespace()
+        .skip(11)
+        .take(2)
+        .filter_map(|t| t.parse().ok())
+        .collect();
+    ticks.iter().sum::<f64>() / 100.0
 }
 
 fn per_step(t: PhaseTimes, steps: usize) -> PhaseSeconds {
@@ -112,6 +132,7 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
     }
     sim.solver.timings = PhaseTimes::default();
     let particles = sim.solver.particles.len();
+    let cpu_start = cpu_seconds();
     let mut step_seconds: Vec<f64> = (0..opts.steps)
         .map(|_| {
             let start = Instant::now();
@@ -119,10 +140,12 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
             start.elapsed().as_secs_f64()
         })
         .collect();
+    let cpu_per_step = (cpu_seconds() - cpu_start) / opts.steps as f64;
     let mean = step_seconds.iter().sum::<f64>() / opts.steps as f64;
     step_seconds.sort_by(f64::total_cmp);
     let median = step_seconds[opts.steps / 2];
-    let peak = peak_rss_bytes();
+    let peak = status_bytes("VmHWM:");
+    let resident = status_bytes("VmRSS:");
     let walls = &sim.solver.walls;
     Ok(BenchReport {
         particles,
@@ -134,9 +157,11 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
         particle_steps_per_second: particles as f64 / median,
         seconds_per_step: median,
         mean_seconds_per_step: mean,
+        cpu_seconds_per_step: cpu_per_step,
         seconds_per_step_by_phase: per_step(sim.solver.timings, opts.steps),
         peak_rss_bytes: peak,
         peak_rss_bytes_per_particle: peak as f64 / particles.max(1) as f64,
+        rss_bytes_per_particle: resident as f64 / particles.max(1) as f64,
         wall_voxels: walls.iter().map(|w| w.boundary.voxel_count()).sum(),
         wall_bytes: walls.iter().map(|w| w.boundary.heap_bytes()).sum(),
         load_average: std::fs::read_to_string("/proc/loadavg")
@@ -156,10 +181,11 @@ impl BenchReport {
             self.particles, self.particle_radius, self.time_step, self.threads, self.warmup_steps, self.steps
         );
         println!(
-            "{:.3e} particle-steps/s; per step {:.3} ms median, {:.3} ms mean:",
+            "{:.3e} particle-steps/s; per step {:.3} ms median, {:.3} ms mean, {:.3} ms CPU:",
             self.particle_steps_per_second,
             1e3 * self.seconds_per_step,
-            1e3 * total
+            1e3 * total,
+            1e3 * self.cpu_seconds_per_step
         );
         for (name, s) in [
             ("neighbour search", p.neighbour_search),
@@ -175,9 +201,10 @@ impl BenchReport {
             );
         }
         println!(
-            "peak RSS {:.1} MB = {:.0} bytes per particle (walls: {} voxels, {:.1} MB); load {}",
+            "peak RSS {:.1} MB = {:.0} bytes per particle, {:.0} after the steps (walls: {} voxels, {:.1} MB); load {}",
             self.peak_rss_bytes as f64 / 1e6,
             self.peak_rss_bytes_per_particle,
+            self.rss_bytes_per_particle,
             self.wall_voxels,
             self.wall_bytes as f64 / 1e6,
             self.load_average
