@@ -183,9 +183,10 @@ impl NeighbourGrid {
 }
 
 /// A conservative "is any of these points within `radius` of p?" test: `false` means
-/// certainly not. A bitmap over cells of size `radius`: a cell is set when one of the 27 cells
-/// around it holds a point, since any point within `radius` of p lies in those 27 cells around
-/// p's. Lets the wall query skip the many particles far from every voxel with one lookup.
+/// certainly not. A bitmap over cells of size `radius / 2`: a cell is set when one of the
+/// 5 x 5 x 5 cells around it holds a point, since any point within `radius` of p lies in those
+/// cells around p's. Lets the wall query skip the many particles far from every voxel with one
+/// lookup (it still says yes up to about 1.5 `radius` from a point along each axis).
 #[derive(Clone, Debug)]
 pub struct ReachMap {
     origin: Vec3A,
@@ -196,9 +197,9 @@ pub struct ReachMap {
 
 impl ReachMap {
     pub fn new(points: impl Iterator<Item = Vec3A> + Clone, radius: f32) -> Self {
-        // cells a hair larger than the radius, so that rounding cannot put a point within the
-        // radius two cells away
-        let cell = radius * (1.0 + 1e-4);
+        // cells a hair larger than half the radius, so that rounding cannot put a point within
+        // the radius three cells away
+        let cell = 0.5 * radius * (1.0 + 1e-4);
         let (lo, hi) = points.clone().fold(
             (Vec3A::splat(f32::MAX), Vec3A::splat(f32::MIN)),
             |(lo, hi), p| (lo.min(p), hi.max(p)),
@@ -211,14 +212,14 @@ impl ReachMap {
                 near: Vec::new(),
             };
         }
-        // two cells of margin on every side: the 27 cells around any point's cell (rounding
-        // included) lie inside
-        let origin = lo - Vec3A::splat(2.0 * cell);
+        // three cells of margin on every side: the 5 x 5 x 5 cells around any point's cell
+        // (rounding included) lie inside
+        let origin = lo - Vec3A::splat(3.0 * cell);
         let extent = ((hi - origin) / cell).floor();
         let dims = [
-            extent.x as u32 + 3,
-            extent.y as u32 + 3,
-            extent.z as u32 + 3,
+            extent.x as u32 + 4,
+            extent.y as u32 + 4,
+            extent.z as u32 + 4,
         ];
         let mut map = Self {
             origin,
@@ -228,9 +229,9 @@ impl ReachMap {
         };
         for p in points {
             let [x, y, z] = map.cell_of(p).expect("inside its own bounds");
-            for z in z - 1..=z + 1 {
-                for y in y - 1..=y + 1 {
-                    for x in x - 1..=x + 1 {
+            for z in z - 2..=z + 2 {
+                for y in y - 2..=y + 2 {
+                    for x in x - 2..=x + 2 {
                         let c = map.index([x, y, z]);
                         map.near[c] = true;
                     }
@@ -553,7 +554,7 @@ mod tests {
             let nearest = pts.iter().map(|q| q.distance(p)).fold(f32::MAX, f32::min);
             if nearest <= radius {
                 assert!(map.may_reach(p), "{p} is {nearest} from a point");
-            } else if nearest > 2.0 * radius * 3f32.sqrt() {
+            } else if nearest > 1.6 * radius * 3f32.sqrt() {
                 far_skipped += usize::from(!map.may_reach(p));
                 assert!(!map.may_reach(p), "{p} is {nearest} from every point");
             }
