@@ -1,15 +1,20 @@
 //! polywall: SPH fluid simulation with reconstructed polygon walls (see SPEC.md).
 //!
 //! Where things are: `kernels` (Müller 2003 kernels), `grid` (neighbour search), `solver`
-//! (WCSPH step and no-penetration guard), `wall` (meshes, topology, voxelizer, plane
+//! (WCSPH step and no-penetration guard), `particle_wall` (the boundary-particle baseline), `wall` (meshes, topology, voxelizer, plane
 //! reconstruction, wall weights, query), `scene` (scene files), `setup` (scene -> solver),
-//! `run` (time loop, frames, summary), `io` (PLY frames), `bench` (the dam-break benchmark).
+//! `run` (time loop, frames, summary), `io` (PLY frames), `wall_export`
+//! (wall meshes and per-frame wall transforms, `walls.json`), `bench` (the dam-break benchmark).
 pub mod bench;
+pub mod experiment;
 pub mod grid;
 pub mod io;
 pub mod kernels;
+pub mod particle_wall;
+pub mod render;
 pub mod run;
 pub mod scene;
 pub mod setup;
 pub mod solver;
 pub mod wall;
+pub mod wall_export;

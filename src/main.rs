@@ -7,6 +7,8 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
 use polywall::bench::{run_bench, BenchOptions};
+use polywall::experiment::{run_experiment, Experiment};
+use polywall::render::{render_run, FrameSelection, View};
 use polywall::run::{run, RunOptions};
 use polywall::scene::Scene;
 use polywall::setup::Simulation;
@@ -61,6 +63,30 @@ enum Command {
         /// Print the report as one JSON object.
         #[arg(long)]
         json: bool,
+    },
+    /// Draw PNG pictures of a run's frames: DIR/render/<view>_NNNNN.png (default: the last frame).
+    Render {
+        /// A run's output directory (with frames/, walls/ and walls.json).
+        run_dir: PathBuf,
+        /// The frame to draw.
+        #[arg(long, conflicts_with = "all")]
+        frame: Option<usize>,
+        /// Draw every frame.
+        #[arg(long)]
+        all: bool,
+        #[arg(long, value_enum, default_value = "side")]
+        view: View,
+        /// Where the PNGs go (default: RUN_DIR/render).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Run an experiment with both wall models and write OUT/report.md with tables and figures.
+    Experiment {
+        #[arg(value_enum)]
+        name: Experiment,
+        /// Output directory (default: experiments/<name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
 }
 
@@ -146,6 +172,32 @@ fn real_main() -> Result<()> {
             } else {
                 report.print();
             }
+            Ok(())
+        }
+        Command::Render {
+            run_dir,
+            frame,
+            all,
+            view,
+            out,
+        } => {
+            let selection = match (frame, all) {
+                (Some(n), _) => FrameSelection::One(n),
+                (None, true) => FrameSelection::All,
+                (None, false) => FrameSelection::Last,
+            };
+            let out = out.unwrap_or_else(|| run_dir.join("render"));
+            let written = render_run(&run_dir, selection, view, &out)?;
+            println!("{} image(s) in {}", written.len(), out.display());
+            Ok(())
+        }
+        Command::Experiment { name, out } => {
+            let out = out.unwrap_or_else(|| {
+                let value = clap::ValueEnum::to_possible_value(&name).expect("no skipped variants");
+                PathBuf::from("experiments").join(value.get_name())
+            });
+            let report = run_experiment(name, &out)?;
+            println!("report: {}", report.display());
             Ok(())
         }
     }

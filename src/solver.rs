@@ -12,6 +12,7 @@ use rayon::prelude::*;
 
 use crate::grid::{permute, NeighbourGrid, Neighbourhood, ReachMap};
 use crate::kernels::Kernels;
+use crate::particle_wall::ParticleWall;
 use crate::wall::{weights, DiscreteBoundary};
 
 /// Slip condition of a wall's viscosity term (SPEC sec. 3).
@@ -72,6 +73,9 @@ const TAIT_GAMMA: f32 = 7.0;
 pub struct SolverWall {
     pub boundary: DiscreteBoundary,
     pub slip: Slip,
+    /// `Some` for the particle-wall baseline (SPEC sec. 9): its boundary particles replace the
+    /// analytic weights and the plane push; `boundary` then only serves the exact crossing test.
+    pub particles: Option<ParticleWall>,
 }
 
 /// Structure of arrays for the fluid particles; all arrays share one ordering, which changes
@@ -243,6 +247,10 @@ impl Solver {
         for ((wall, reach), s) in walls.zip(self.samples.iter_mut()) {
             s.d.resize(n, f32::INFINITY);
             s.normal.resize(n, Vec3A::ZERO);
+            if wall.particles.is_some() {
+                s.d.fill(f32::INFINITY); // no plane: no analytic weight, no plane push
+                continue;
+            }
             s.d.par_iter_mut()
                 .zip(s.normal.par_iter_mut())
                 .zip(pos.par_iter())
@@ -269,6 +277,7 @@ impl Solver {
         let pos = &self.particles.pos;
         let grid = &self.grid;
         let samples = &self.samples;
+        let walls = &self.walls;
         self.particles
             .rho
             .par_iter_mut()
@@ -276,10 +285,14 @@ impl Solver {
             .enumerate()
             .with_min_len(256)
             .for_each_init(Neighbourhood::default, |nb, (i, (rho, p))| {
+                let xi = pos[i];
                 nb.gather(grid, pos, i);
-                let mut r = mass * nb.sum(pos[i], |r2| k.poly6.w_r2(r2));
+                let mut r = mass * nb.sum(xi, |r2| k.poly6.w_r2(r2));
                 for ws in samples {
                     r += weights::density(ws.d[i] / h, rho0); // eq. 8-10
+                }
+                for pw in walls.iter().filter_map(|w| w.particles.as_ref()) {
+                    r += pw.density(xi, k, rho0);
                 }
                 *rho = r;
                 // Tait equation, negative pressure clamped (no tensile instability).
@@ -366,6 +379,9 @@ impl Solver {
                 }
                 a += Vec3A::new(ax.element_sum(), ay.element_sum(), az.element_sum());
                 for (wall, ws) in walls.iter().zip(samples) {
+                    if let Some(pw) = &wall.particles {
+                        a += pw.acceleration((xi, vi, pi, rho_i), prm, k, wall.slip);
+                    }
                     let d = ws.d[i];
                     if d >= h {
                         continue;
@@ -469,8 +485,9 @@ impl Solver {
                             remove_velocity_into(v, away);
                             hits.0 += 1;
                         }
-                    } else if (*x - old[i]).length_squared() < h * h {
+                    } else if wall.particles.is_none() && (*x - old[i]).length_squared() < h * h {
                         // No voxel within h + a at the start: the mesh is more than h away.
+                        // (Particle walls have no planes: their crossing test always runs.)
                         continue;
                     }
                     if let Some(c) = wall.boundary.first_crossing(old[i], *x) {
