@@ -187,3 +187,45 @@ fn renders_a_frame_and_rejects_a_missing_run() {
     assert!(!out.status.success() && err.contains("nowhere"), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
 }
+
+/// `polywall bench` builds the peer's dam break: an n^3 lattice that starts 3r from every wall
+/// it faces keeps all n^3 particles, r = 0.6 m / n, and the report is one JSON object with
+/// every phase timed. A bad count is one error line and a non-zero exit.
+#[test]
+fn bench_reports_the_peer_dam_break_as_json() {
+    let out = polywall()
+        .args([
+            "bench",
+            "--particles",
+            "1000",
+            "--warmup",
+            "1",
+            "--steps",
+            "2",
+        ])
+        .args(["--threads", "1", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["particles"], 1000);
+    assert!((report["particle_radius"].as_f64().unwrap() - 0.06).abs() < 1e-12);
+    assert_eq!(report["steps"], 2);
+    let phases = report["seconds_per_step_by_phase"].as_object().unwrap();
+    assert_eq!(phases.len(), 5);
+    assert!(phases.values().all(|s| s.as_f64().unwrap() >= 0.0));
+    assert!(report["particle_steps_per_second"].as_f64().unwrap() > 0.0);
+
+    let bad = polywall()
+        .args(["bench", "--particles", "0"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("--particles"), "{err}");
+}
