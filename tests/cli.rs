@@ -206,11 +206,8 @@ fn bench_reports_the_peer_dam_break_as_json() {
         .args(["--threads", "1", "--json"])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(report["particles"], 1000);
     assert!((report["particle_radius"].as_f64().unwrap() - 0.06).abs() < 1e-12);
