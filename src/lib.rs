@@ -6,7 +6,8 @@
 //! reconstruction, wall weights, query), `scene` (scene files), `setup` (scene -> solver),
 //! `run` (time loop, frames, summary), `io` (PLY frames), `wall_export` (wall meshes and
 //! per-frame wall transforms, `walls.json`), `render` (PNG pictures, plots), `experiment`
-//! (the wall-model comparisons).
+//! (the wall-model comparisons), `bench` (the dam-break benchmark).
+pub mod bench;
 pub mod experiment;
 pub mod grid;
 pub mod io;
