@@ -1,10 +1,12 @@
 //! Micro-benchmarks of the hot parts of a step: kernels, the neighbour search and the wall
-//! lookup. `cargo bench --bench sph`; the whole step is timed by `polywall bench`.
+//! lookup, and the inside test. `cargo bench --bench sph`; the whole step is timed by
+//! `polywall bench`.
 
 use divan::{black_box, Bencher};
 use glam::{DVec3, Vec3A, Vec4};
 use polywall::grid::{permute, NeighbourGrid, Neighbourhood};
 use polywall::kernels::Kernels;
+use polywall::wall::inside::InsideTest;
 use polywall::wall::{DiscreteBoundary, TriMesh, WallKind};
 
 fn main() {
@@ -110,5 +112,73 @@ fn wall_query_1000_points(b: Bencher, region: &str) {
             .iter()
             .filter_map(|&p| boundary.query(p))
             .count()
+    });
+}
+
+/// A closed box with each face split into n x n squares (2 triangles each): 12 n^2 triangles.
+fn tessellated_box(n: usize) -> TriMesh {
+    let mut mesh = TriMesh {
+        vertices: Vec::new(),
+        triangles: Vec::new(),
+    };
+    let mut index = std::collections::HashMap::new();
+    for axis in 0..3 {
+        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+        for side in [0, n] {
+            for i in 0..n {
+                for j in 0..n {
+                    let mut corner = |a: usize, b: usize| {
+                        let mut p = [0; 3];
+                        (p[axis], p[u], p[v]) = (side, a, b);
+                        *index.entry(p).or_insert_with(|| {
+                            let x = DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+                            mesh.vertices.push(x / n as f64);
+                            mesh.vertices.len() as u32 - 1
+                        })
+                    };
+                    let q = [
+                        corner(i, j),
+                        corner(i + 1, j),
+                        corner(i + 1, j + 1),
+                        corner(i, j + 1),
+                    ];
+                    // outward: the +axis side keeps (u, v) order, the -axis side reverses it
+                    let tris = if side == n {
+                        [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]
+                    } else {
+                        [[q[0], q[2], q[1]], [q[0], q[3], q[2]]]
+                    };
+                    mesh.triangles.extend(tris);
+                }
+            }
+        }
+    }
+    mesh
+}
+
+/// Inside/outside of 1,000 points against a 4,800-triangle closed mesh: the generalized winding
+/// number (every triangle per point) against the ray test through the footprint grid
+/// (`wall::inside`, build included).
+#[divan::bench(args = ["winding number", "ray grid"])]
+fn inside_test_1000_points_4800_triangles(b: Bencher, method: &str) {
+    let mesh = tessellated_box(20);
+    let points: Vec<DVec3> = (0..1000u64)
+        .map(|k| {
+            let f = |s: u64| ((k * s) % 1000) as f64 / 700.0 - 0.2;
+            DVec3::new(f(7919), f(104_729), f(1_299_709))
+        })
+        .collect();
+    b.bench(|| match method {
+        "winding number" => points
+            .iter()
+            .filter(|&&p| mesh.winding_number(p) > 0.5)
+            .count(),
+        _ => {
+            let test = InsideTest::new(&mesh);
+            points
+                .iter()
+                .filter(|&&p| test.winding_number(p) > 0)
+                .count()
+        }
     });
 }

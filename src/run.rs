@@ -64,7 +64,7 @@ pub struct Summary {
     pub max_density_error: f64,
     pub mean_density_error: f64,
     /// Largest number of particles found inside a solid or container wall in any frame, by the
-    /// winding number of the original mesh.
+    /// winding number of the original mesh (along a ray, `wall::inside`).
     pub particles_inside_walls: usize,
     pub frames: usize,
     pub particles_dropped_at_start: usize,
@@ -105,7 +105,7 @@ impl FrameStats {
     }
 }
 
-/// Particles inside any solid or container wall, by the independent winding-number test.
+/// Particles inside any solid or container wall, by the independent inside test of the original mesh (`wall::inside`).
 pub fn count_inside_walls(sim: &Simulation) -> usize {
     sim.solver
         .particles

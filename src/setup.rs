@@ -9,6 +9,7 @@ use crate::motion::{rotation_from_deg, Keyframe, Motion};
 use crate::particle_wall::ParticleWall;
 use crate::scene::{Auto, BoundarySpec, KindSpec, MotionSpec, PressureTermsSpec, Scene, SlipSpec};
 use crate::solver::{Params, Particles, PressureTerms, Slip, Solver, SolverWall};
+use crate::wall::inside::InsideTest;
 use crate::wall::{DiscreteBoundary, TriMesh, WallKind};
 
 /// A wall as loaded: the world-space mesh at t = 0 (as written in the scene, before any
@@ -22,6 +23,9 @@ pub struct WallInfo {
     /// The particle-wall baseline (`boundary = "particles"`) rather than the reconstructed wall.
     pub particle_boundary: bool,
     pub motion: Motion,
+    /// Exact inside test of `mesh` (body frame), for dropping lattice particles and for the
+    /// independent count of particles inside walls.
+    pub inside: InsideTest,
 }
 
 /// A round jet of fresh particles (SPEC sec. 11 `[[emitter]]`).
@@ -133,6 +137,7 @@ impl Simulation {
             solver_walls.push(SolverWall::new(boundary, slip, motion.clone(), particles));
             walls.push(WallInfo {
                 label,
+                inside: InsideTest::new(&mesh),
                 mesh,
                 kind,
                 particle_boundary: w.boundary == BoundarySpec::Particles,
@@ -413,14 +418,14 @@ impl WallInfo {
         self.contains(body.as_vec3a())
     }
 
-    /// Whether `p` is inside the wall material, by the generalized winding number of the
-    /// original mesh: independent of the discrete boundary, so tests can use it as the judge.
-    /// A shell has no inside.
+    /// Whether `p` (body frame) is inside the wall material, by the winding number of the
+    /// original mesh along a ray (`wall::inside`): independent of the discrete boundary, so
+    /// tests can use it as the judge. A shell has no inside.
     pub fn contains(&self, p: Vec3A) -> bool {
-        let w = self.mesh.winding_number(p.as_dvec3());
+        let w = self.inside.winding_number(p.as_dvec3());
         match self.kind {
-            WallKind::Solid => w > 0.5,
-            WallKind::Container => w < 0.5,
+            WallKind::Solid => w > 0,
+            WallKind::Container => w <= 0,
             WallKind::Shell => false,
         }
     }

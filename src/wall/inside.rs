@@ -14,6 +14,7 @@ use glam::{DVec2, DVec3};
 use super::mesh::TriMesh;
 
 /// Footprint grid over the xy bounds of a mesh.
+#[derive(Clone, Debug)]
 pub struct InsideTest {
     origin: DVec2,
     cell: f64,
