@@ -473,18 +473,23 @@ mod tests {
         (*seed >> 40) as f32 / (1u64 << 24) as f32
     }
 
-    /// Every pair within h must be found through the 27 cells (compared with an O(n^2) scan).
-    #[test]
-    fn finds_all_pairs_within_h() {
-        let mut seed = 7;
-        let h = 0.1;
+    /// 1,500 random points in a 1 x 0.5 x 0.3 box, sorted into a grid of cell size h.
+    fn random_points_in_grid(mut seed: u64, h: f32) -> (NeighbourGrid, Vec<Vec3A>) {
         let pts: Vec<Vec3A> = (0..1500)
             .map(|_| Vec3A::new(lcg(&mut seed), lcg(&mut seed) * 0.5, lcg(&mut seed) * 0.3))
             .collect();
         let mut grid = NeighbourGrid::new(h);
         grid.build(&pts);
-        let mut sorted = pts.clone();
+        let mut sorted = pts;
         permute(&mut sorted, &mut Vec::new(), grid.order());
+        (grid, sorted)
+    }
+
+    /// Every pair within h must be found through the 27 cells (compared with an O(n^2) scan).
+    #[test]
+    fn finds_all_pairs_within_h() {
+        let h = 0.1;
+        let (grid, sorted) = random_points_in_grid(7, h);
         for (i, &p) in sorted.iter().enumerate() {
             let mut found = Vec::new();
             grid.for_each_neighbour_range(p, |s, e| {
@@ -502,15 +507,8 @@ mod tests {
     /// excluded), and pads with the particle itself to a multiple of 4.
     #[test]
     fn neighbourhood_finds_all_neighbours_within_h() {
-        let mut seed = 11;
         let h = 0.1;
-        let pts: Vec<Vec3A> = (0..1500)
-            .map(|_| Vec3A::new(lcg(&mut seed), lcg(&mut seed) * 0.5, lcg(&mut seed) * 0.3))
-            .collect();
-        let mut grid = NeighbourGrid::new(h);
-        grid.build(&pts);
-        let mut sorted = pts.clone();
-        permute(&mut sorted, &mut Vec::new(), grid.order());
+        let (grid, sorted) = random_points_in_grid(11, h);
         let mut nb = Neighbourhood::default();
         for (i, &p) in sorted.iter().enumerate() {
             nb.gather(&grid, &sorted, i);
