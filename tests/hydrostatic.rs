@@ -111,7 +111,7 @@ fn bulk_pressure_fit(sim: &Simulation, surface: f32) -> (f64, f64) {
 /// linearly in height and extrapolated to the floor, averaged over 10 snapshots of the
 /// settled window (WCSPH pressure is noisy from one step to the next).
 #[test]
-#[ignore = "fails: over 2.0-2.5 s the rms speed is still 0.03-0.06 m/s (> 1 % of sqrt(g H)) and the averaged fit gives p(0) = 0.87 rho0 g H, dp/dz = -8413 Pa/m"]
+#[ignore = "fails: over 2.0-2.5 s the rms speed is still 0.026-0.053 m/s (> 1 % of sqrt(g H)) and the averaged fit gives p(0) = 0.90 rho0 g H, dp/dz = -8201 Pa/m; see README, why the tank does not come fully to rest"]
 fn hydrostatic_tank_is_at_rest_with_hydrostatic_bottom_pressure() {
     let (mut sim, surface) = settled_tank();
     let g = 9.81f64;
