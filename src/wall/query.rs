@@ -5,7 +5,7 @@
 use std::mem::size_of;
 use std::ops::ControlFlow;
 
-use glam::{DVec3, IVec3, Vec3A};
+use glam::{DVec3, I64Vec3, IVec3, Vec3A};
 use rayon::prelude::*;
 use rustc_hash::{FxHashMap, FxHashSet};
 
@@ -295,7 +295,7 @@ impl DiscreteBoundary {
             + vec_bytes(&v.triangle_offsets)
             + vec_bytes(&v.triangles)
             + map_bytes(&self.voxel_of_cell)
-            + map_bytes(&self.candidates.list_of_cell)
+            + self.candidates.list_of_cell.heap_bytes()
             + vec_bytes(&self.candidates.offsets)
             + vec_bytes(&self.candidates.voxels)
     }
@@ -319,8 +319,8 @@ fn map_bytes<K, V>(m: &FxHashMap<K, V>) -> usize {
 /// arithmetic. A candidate that a nearer one beats over the whole cell is dropped.
 #[derive(Clone, Debug)]
 struct CandidateLists {
-    /// Query cell key -> list index.
-    list_of_cell: FxHashMap<u64, u32>,
+    /// Query cell -> list index.
+    list_of_cell: CellIndex,
     /// List i is `voxels[offsets[i]..offsets[i + 1]]`.
     offsets: Vec<u32>,
     voxels: Vec<u32>,
@@ -329,6 +329,75 @@ struct CandidateLists {
     /// Added to |p - c| in the scan's stopping bound to absorb f32 rounding (length units).
     stop_slack: f32,
     reach_squared: f32,
+}
+
+/// Query cells are indexed by a dense array over their bounding box when that has at most this
+/// many cells per query cell (4 bytes each, against about 20-30 for a hash map entry).
+const DENSE_FACTOR: usize = 8;
+
+/// Query cell -> index of its candidate list. Box tanks and compact meshes fill much of their
+/// bounding box with query cells, and a dense array is then both smaller and faster (no hashing,
+/// neighbouring cells close in memory) than a hash map; sparse layouts (a long diagonal mesh)
+/// keep the map.
+#[derive(Clone, Debug)]
+enum CellIndex {
+    /// `lists[(z * dims.y + y) * dims.x + x]` for cell `min + (x, y, z)`; `u32::MAX`: none.
+    Dense {
+        min: IVec3,
+        dims: IVec3,
+        lists: Vec<u32>,
+    },
+    Sparse(FxHashMap<u64, u32>),
+}
+
+impl CellIndex {
+    /// Index for sorted, distinct cell `keys`, list i belonging to `keys[i]`.
+    fn new(keys: &[u64], dense_factor: usize) -> CellIndex {
+        let cells: Vec<IVec3> = keys.iter().map(|&k| cell_of_key(k)).collect();
+        let (min, max) = cells.iter().fold((IVec3::MAX, IVec3::MIN), |(lo, hi), &c| {
+            (lo.min(c), hi.max(c))
+        });
+        let dims = (max - min + 1).max(IVec3::ZERO);
+        let volume = dims.as_i64vec3().element_product() as u64;
+        if volume > 0 && volume <= (dense_factor * cells.len()) as u64 {
+            let mut lists = vec![u32::MAX; volume as usize];
+            let d = dims.as_i64vec3();
+            for (i, &c) in cells.iter().enumerate() {
+                let q = (c - min).as_i64vec3();
+                lists[((q.z * d.y + q.y) * d.x + q.x) as usize] = i as u32;
+            }
+            return CellIndex::Dense { min, dims, lists };
+        }
+        CellIndex::Sparse(
+            keys.iter()
+                .enumerate()
+                .map(|(i, &key)| (key, i as u32))
+                .collect(),
+        )
+    }
+
+    fn get(&self, cell: IVec3) -> Option<u32> {
+        match self {
+            CellIndex::Dense { min, dims, lists } => {
+                // in i64: a far point's cell may sit at the ends of the i32 range
+                let q = cell.as_i64vec3() - min.as_i64vec3();
+                let d = dims.as_i64vec3();
+                if q.cmplt(I64Vec3::ZERO).any() || q.cmpge(d).any() {
+                    return None;
+                }
+                let i = lists[((q.z * d.y + q.y) * d.x + q.x) as usize];
+                (i != u32::MAX).then_some(i)
+            }
+            CellIndex::Sparse(map) => map.get(&cell_key(cell)?).copied(),
+        }
+    }
+
+    fn heap_bytes(&self) -> usize {
+        match self {
+            CellIndex::Dense { lists, .. } => vec_bytes(lists),
+            CellIndex::Sparse(map) => map_bytes(map),
+        }
+    }
 }
 
 /// Candidates are checked for domination against this many nearest ones.
@@ -395,11 +464,7 @@ impl CandidateLists {
             flat.extend_from_slice(list);
             list_offsets.push(flat.len() as u32);
         }
-        let list_of_cell = cells
-            .iter()
-            .enumerate()
-            .map(|(i, &key)| (key, i as u32))
-            .collect();
+        let list_of_cell = CellIndex::new(&cells, DENSE_FACTOR);
         let reach = reach as f32;
         CandidateLists {
             list_of_cell,
@@ -418,7 +483,7 @@ impl CandidateLists {
         }
         let cell = (p * self.inv_cell_size).floor();
         // Cells beyond the packable range are farther than the reach from every voxel.
-        let &list = self.list_of_cell.get(&cell_key(cell.as_ivec3())?)?;
+        let list = self.list_of_cell.get(cell.as_ivec3())?;
         let centre = (cell + 0.5) * self.cell_size;
         let range = self.offsets[list as usize] as usize..self.offsets[list as usize + 1] as usize;
         let mut best = NearestVoxel {
@@ -568,4 +633,40 @@ fn segment_enters_triangle(
         (q - p).cross(x - p).dot(n) >= tolerance
     });
     inside.then_some(t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The dense and the hashed cell index answer alike, inside, around and far outside the
+    /// cells' bounds.
+    #[test]
+    fn dense_and_sparse_cell_indices_agree() {
+        let mut keys: Vec<u64> = (0..2000i32)
+            .filter_map(|k| cell_key(IVec3::new(k % 17 - 8, (k / 17) % 13 - 3, k / 221 - 20)))
+            .filter(|key| key % 3 != 0)
+            .collect();
+        keys.sort_unstable();
+        keys.dedup();
+        let dense = CellIndex::new(&keys, 8);
+        let sparse = CellIndex::new(&keys, 0);
+        assert!(matches!(dense, CellIndex::Dense { .. }));
+        assert!(matches!(sparse, CellIndex::Sparse(_)));
+        let mut probes: Vec<IVec3> = Vec::new();
+        for x in -10..10 {
+            for y in -5..12 {
+                for z in -22..-8 {
+                    probes.push(IVec3::new(x, y, z));
+                }
+            }
+        }
+        probes.extend([IVec3::MAX, IVec3::MIN, IVec3::new(i32::MAX, 0, -20)]);
+        let mut found = 0;
+        for c in probes {
+            assert_eq!(dense.get(c), sparse.get(c), "cell {c}");
+            found += dense.get(c).is_some() as usize;
+        }
+        assert!(found > 1000, "{found}");
+    }
 }
