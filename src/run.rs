@@ -105,13 +105,19 @@ impl FrameStats {
     }
 }
 
-/// Particles inside any solid or container wall, by the independent inside test of the original mesh (`wall::inside`).
+/// Particles inside any solid or container wall, by the independent inside test of the
+/// original mesh (`wall::inside`).
 pub fn count_inside_walls(sim: &Simulation) -> usize {
+    let inside: Vec<_> = sim
+        .walls
+        .iter()
+        .map(|w| w.contains_at(sim.solver.time))
+        .collect();
     sim.solver
         .particles
         .pos
         .par_iter()
-        .filter(|&&p| sim.walls.iter().any(|w| w.contains_at(p, sim.solver.time)))
+        .filter(|&&p| inside.iter().any(|contains| contains(p)))
         .count()
 }
 

@@ -407,15 +407,17 @@ impl WallInfo {
             .fold((lo, hi), |(a, b), p| (a.min(p), b.max(p)))
     }
 
-    /// Whether world position `p` is inside the wall material at `time` (the winding number of
-    /// the original mesh, with `p` mapped into the body frame).
-    pub fn contains_at(&self, p: Vec3A, time: f64) -> bool {
-        if !self.is_moving() {
-            return self.contains(p);
+    /// The inside test at `time` for world positions: the wall's pose is evaluated once, and each
+    /// point mapped into the body frame (the winding number of the original mesh there).
+    pub fn contains_at(&self, time: f64) -> impl Fn(Vec3A) -> bool + Sync + '_ {
+        let pose = self.is_moving().then(|| {
+            let s = self.motion.state(time);
+            (s.rotation.inverse(), s.translation())
+        });
+        move |p: Vec3A| match pose {
+            None => self.contains(p),
+            Some((inverse, t)) => self.contains((inverse * (p.as_dvec3() - t)).as_vec3a()),
         }
-        let s = self.motion.state(time);
-        let body = s.rotation.inverse() * (p.as_dvec3() - s.translation());
-        self.contains(body.as_vec3a())
     }
 
     /// Whether `p` (body frame) is inside the wall material, by the winding number of the
