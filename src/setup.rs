@@ -357,7 +357,8 @@ fn too_close(w: &SolverWall, info: &WallInfo, p: Vec3A, gap: f32, rest_distance:
     let near = w.boundary.query(p).is_some_and(|s| {
         let d = if s.two_sided { s.d.abs() } else { s.d };
         // half the gap: a lattice laid against a wall starts r from it, and near edges a bit
-        // closer to their planes; the guard's first step moves those the rest of the way
+        // closer to their planes (0.71 r from a 90 deg valley's filling plane, where the guard
+        // keeps the gap from the faces instead; elsewhere its first step moves them)
         let min = if w.particles.is_some() {
             rest_distance
         } else {

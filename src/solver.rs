@@ -185,6 +185,8 @@ impl PhaseTimes {
 struct WallSamples {
     d: Vec<f32>,
     normal: Vec<Vec3A>,
+    /// The plane fills a concave edge or corner ([`crate::wall::Voxel::fills`]).
+    fills: Vec<bool>,
     wall_velocity: Vec<Vec3A>,
 }
 
@@ -297,6 +299,7 @@ impl Solver {
         for (((wall, reach), s), pose) in walls.zip(self.samples.iter_mut()).zip(&self.poses) {
             s.d.resize(n, f32::INFINITY);
             s.normal.resize(n, Vec3A::ZERO);
+            s.fills.resize(n, false);
             if wall.particles.is_some() {
                 s.d.fill(f32::INFINITY); // no plane: no analytic weight, no plane push
                 s.wall_velocity.clear();
@@ -305,27 +308,30 @@ impl Solver {
             // p in the body frame; most particles are out of every voxel's reach
             let plane =
                 |p: Vec3A| match reach.may_reach(p).then(|| wall.boundary.query(p)).flatten() {
-                    Some(w) if w.two_sided && w.d < 0.0 => (-w.d, -w.normal),
-                    Some(w) => (w.d, w.normal),
-                    None => (f32::INFINITY, Vec3A::ZERO),
+                    Some(w) if w.two_sided && w.d < 0.0 => (-w.d, -w.normal, false),
+                    Some(w) => (w.d, w.normal, w.fills),
+                    None => (f32::INFINITY, Vec3A::ZERO, false),
                 };
             let Some(pose) = pose else {
                 s.wall_velocity.clear();
                 s.d.par_iter_mut()
                     .zip(s.normal.par_iter_mut())
+                    .zip(s.fills.par_iter_mut())
                     .zip(pos.par_iter())
                     .with_min_len(512)
-                    .for_each(|((d, nrm), &p)| (*d, *nrm) = plane(p));
+                    .for_each(|(((d, nrm), fills), &p)| (*d, *nrm, *fills) = plane(p));
                 continue;
             };
             s.wall_velocity.resize(n, Vec3A::ZERO);
             s.d.par_iter_mut()
                 .zip(s.normal.par_iter_mut())
+                .zip(s.fills.par_iter_mut())
                 .zip(s.wall_velocity.par_iter_mut())
                 .zip(pos.par_iter())
                 .with_min_len(512)
-                .for_each(|(((d, nrm), vw), &p)| {
-                    let (db, nb) = plane(pose.to_body(p));
+                .for_each(|((((d, nrm), fills), vw), &p)| {
+                    let (db, nb, fb) = plane(pose.to_body(p));
+                    *fills = fb;
                     (*d, *nrm) = (db, pose.rotate(nb));
                     if db.is_finite() {
                         // at the F_v-weighted centroid of the wall half-space: exact for
@@ -537,7 +543,8 @@ impl Solver {
 
     /// Wall weights are soft: a particle that came closer than `wall_gap` to the wall plane it
     /// saw at the start of the step (so on the side it came from) is put back to that distance and
-    /// loses its velocity into the wall. Then the motion segment of every particle near a wall is
+    /// loses its velocity into the wall; where that plane fills a concave edge or corner, the gap
+    /// is kept from the mesh's faces instead (the plane lies in front of them). Then the motion segment of every particle near a wall is
     /// checked against the original mesh, and a particle whose segment crosses a triangle is
     /// stopped just before it: since particles start outside, none can end inside. Returns how
     /// many particles each of the two corrections moved.
@@ -586,7 +593,11 @@ impl Solver {
                             frame.map_or(ws.normal[i], |(before, _)| before.unrotate(ws.normal[i]));
                         let d = d_old + (end - start).dot(n);
                         // (a hair of slack so particles resting at the gap are not re-pushed)
-                        if d < gap * 0.999 {
+                        // A plane that fills a concave edge or corner lies in front of the
+                        // faces: a lattice sits 0.71 r from it at a 90 deg edge (k = 0.5), so
+                        // holding the gap from it would pin the edge column off its place. The
+                        // mesh check below keeps the gap from each face there instead.
+                        if d < gap * 0.999 && !ws.fills[i] {
                             end += n * (gap - d);
                             stop(v, n, end);
                             hits.0 += 1;
@@ -594,7 +605,8 @@ impl Solver {
                         // The plane is exact on faces only; near edges and vertices keep the
                         // same gap from the mesh itself, or a particle could settle where the
                         // next voxel's plane puts it deep inside the wall's density well.
-                        for _ in 0..2 {
+                        // (One pass per face of a box corner.)
+                        for _ in 0..3 {
                             let Some((dist, away)) = wall.boundary.surface_near(end, gap * 0.999)
                             else {
                                 break;

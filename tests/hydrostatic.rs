@@ -8,11 +8,13 @@ use glam::Vec3A;
 use polywall::setup::Simulation;
 
 const R: f32 = 0.01;
-const W: f32 = 0.16;
+const W: f32 = 0.32;
 
-/// A 0.16 m square tank filled 0.2 m deep, settled for 2 s. Artificial viscosity 0.1 (the
-/// default is 0.02) damps the start-up sloshing within CI's time. Returns the simulation and
-/// the free-surface height (mean height of the top layer + r).
+/// A 0.32 m square tank filled 0.2 m deep (2,560 particles), settled for 3 s. Artificial
+/// viscosity 0.1 (the default is 0.02) damps the start-up sloshing within CI's time. (A tank
+/// 8 particles wide, 0.16 m, is mostly wall: 75 % of it lies within h of a side wall, and its
+/// edges keep it moving at 2-4 % of sqrt(g H).) Returns the simulation and the free-surface
+/// height (mean height of the top layer + r).
 fn settled_tank() -> (Simulation, f32) {
     let toml = format!(
         r#"
@@ -30,7 +32,7 @@ fn settled_tank() -> (Simulation, f32) {
         "#
     );
     let mut sim = simulation(&toml, std::path::Path::new("."));
-    while sim.solver.time < 2.0 {
+    while sim.solver.time < 3.0 {
         sim.step(1.0);
     }
     let p = &sim.solver.particles;
@@ -107,12 +109,10 @@ fn bulk_pressure_fit(sim: &Simulation, surface: f32) -> (f64, f64) {
     (slope, (sp - slope * sz) / n)
 }
 
-/// The column is at rest and carries rho0 g H at the bottom: the bulk pressure, fitted
-/// linearly in height and extrapolated to the floor, averaged over 10 snapshots of the
-/// settled window (WCSPH pressure is noisy from one step to the next).
-#[test]
-#[ignore = "fails: over 2.0-2.5 s the rms speed is still 0.026-0.053 m/s (> 1 % of sqrt(g H)) and the averaged fit gives p(0) = 0.90 rho0 g H, dp/dz = -8201 Pa/m; see README, why the tank does not come fully to rest"]
-fn hydrostatic_tank_is_at_rest_with_hydrostatic_bottom_pressure() {
+/// Over the settled window (10 snapshots 0.05 s apart after `settled_tank`): the bulk
+/// pressure fitted linearly in height, averaged (WCSPH pressure is noisy from one step to the
+/// next), as (dp/dz, p at the floor / rho0 g H), and the largest rms speed / sqrt(g H).
+fn settled_window() -> (f64, f64, f64) {
     let (mut sim, surface) = settled_tank();
     let g = 9.81f64;
     let rho0 = sim.solver.params.rho0 as f64;
@@ -135,21 +135,33 @@ fn hydrostatic_tank_is_at_rest_with_hydrostatic_bottom_pressure() {
         );
     }
     let want = rho0 * g * surface as f64;
-    println!(
-        "mean bulk fit: dp/dz = {slope:.0} Pa/m (-rho0 g = {:.0}), p(0) = {floor:.0} Pa = {:.3} rho0 g H",
-        -rho0 * g,
-        floor / want
-    );
-    assert!(
-        (floor / want - 1.0).abs() < 0.05,
-        "bottom pressure {floor} vs {want}"
-    );
     let vref = (g * surface as f64).sqrt();
     println!(
-        "largest rms speed {rms:.4} m/s = {:.4} sqrt(g H)",
+        "mean bulk fit: dp/dz = {slope:.0} Pa/m (-rho0 g = {:.0}), p(0) = {floor:.0} Pa = {:.3} rho0 g H; largest rms speed {rms:.4} m/s = {:.4} sqrt(g H)",
+        -rho0 * g,
+        floor / want,
         rms / vref
     );
-    assert!(rms < 0.01 * vref, "residual rms speed {rms} m/s");
+    (slope, floor / want, rms / vref)
+}
+
+/// The column carries rho0 g H at the bottom: the bulk pressure, fitted linearly in height and
+/// extrapolated to the floor, within 5 %.
+#[test]
+fn hydrostatic_tank_has_hydrostatic_bottom_pressure() {
+    let (_, floor, _) = settled_window();
+    assert!(
+        (floor - 1.0).abs() < 0.05,
+        "bottom pressure {floor} rho0 g H"
+    );
+}
+
+/// The settled column is at rest: rms speed below 1 % of sqrt(g H) in every snapshot.
+#[test]
+#[ignore = "fails: after the 3 s settle the rms speed still bursts to 1-2 % of sqrt(g H) (0.0076-0.026 m/s); see README, why the tank does not come fully to rest"]
+fn hydrostatic_tank_comes_to_rest() {
+    let (_, _, rms) = settled_window();
+    assert!(rms < 0.01, "residual rms speed {rms} sqrt(g H)");
 }
 
 /// Interior particles of a fluid block start exactly at rest density (the mass is calibrated

@@ -1372,3 +1372,31 @@ fn ray_inside_test_agrees_with_the_winding_number() {
     }
     assert!(degenerate > 100, "{degenerate}");
 }
+
+/// A box's edges and corners are valleys and pits seen from inside (container): their planes
+/// lie in front of the faces, into the fluid (SPEC sec. 5), and are flagged `fills`; seen from
+/// outside (solid) they are ridges and tips whose planes cut into the wall, and faces never
+/// fill. Judged by the definition: the sign of the feature point's distance to the plane.
+#[test]
+fn concave_feature_planes_fill_and_convex_ones_cut() {
+    use polywall::wall::Feature;
+    let (lo, hi) = (
+        DVec3::new(0.013, 0.021, 0.005),
+        DVec3::new(0.413, 0.321, 0.165),
+    );
+    let mesh = TriMesh::from_box(lo, hi);
+    for (kind, concave) in [(WallKind::Container, true), (WallKind::Solid, false)] {
+        let boundary = DiscreteBoundary::build(&mesh, kind, 0.02, 0.5, 0.06, "box").unwrap();
+        let mut counts = [0usize; 3];
+        for voxel in boundary.voxels() {
+            let (slot, want) = match voxel.feature {
+                Feature::Face(_) => (0, false),
+                Feature::Edge(_) => (1, concave),
+                Feature::Vertex(_) => (2, concave),
+            };
+            counts[slot] += 1;
+            assert_eq!(voxel.fills, want, "{kind:?} {:?}", voxel.feature);
+        }
+        assert!(counts.iter().all(|&c| c > 0), "{counts:?}");
+    }
+}

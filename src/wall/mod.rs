@@ -45,6 +45,8 @@ pub struct WallSample {
     /// interior vertex planes of a shell); the caller flips `d` and `normal` when `d < 0`.
     /// False for one-sided planes (solid, container, and a shell's knife-edge border planes).
     pub two_sided: bool,
+    /// The plane is a concave feature's plane in front of the faces (see [`Voxel::fills`]).
+    pub fills: bool,
 }
 
 /// First intersection of a motion segment with the original mesh.

@@ -149,6 +149,7 @@ impl DiscreteBoundary {
             d: (p - voxel.centre).dot(voxel.normal) + voxel.d,
             normal: voxel.normal,
             two_sided: voxel.two_sided,
+            fills: voxel.fills,
         })
     }
 

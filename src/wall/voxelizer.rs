@@ -66,6 +66,10 @@ pub struct Voxel {
     pub d: f32,
     /// The plane has fluid on both sides (a shell's face, interior edge or interior vertex).
     pub two_sided: bool,
+    /// The plane lies in front of its feature, into the fluid: a concave edge's or vertex's
+    /// plane that fills the valley or pit (SPEC sec. 5). Such a plane is nearer the fluid than
+    /// the faces it stands for, so the guard keeps particles off the faces themselves instead.
+    pub fills: bool,
     pub feature: Feature,
 }
 
@@ -131,12 +135,15 @@ pub fn voxelize(
             let feature = nearest_feature(mesh, topology, grid, cell, &triangles[w[0]..w[1]]);
             let plane = feature_plane(mesh, topology, feature, ka);
             let centre = grid.cell_centre(cell);
+            let two_sided = shell && !is_border(topology, feature);
             Voxel {
                 centre: centre.as_vec3a(),
                 normal: plane.normal.as_vec3a(),
                 cell,
                 d: plane.signed_distance(centre) as f32,
-                two_sided: shell && !is_border(topology, feature),
+                two_sided,
+                fills: !two_sided
+                    && plane.signed_distance(feature_point(mesh, topology, feature)) < 0.0,
                 feature,
             }
         })
@@ -159,6 +166,19 @@ fn feature_plane(mesh: &TriMesh, topology: &Topology, feature: Feature, ka: f64)
         Feature::Face(t) => face_plane(mesh, t),
         Feature::Edge(e) => edge_plane(mesh, topology, e, ka),
         Feature::Vertex(v) => vertex_plane(mesh, topology, v, ka),
+    }
+}
+
+/// The point a feature's plane is offset from: the vertex, the edge's midpoint; on a face, a
+/// point of the face (its plane passes through it).
+fn feature_point(mesh: &TriMesh, topology: &Topology, feature: Feature) -> DVec3 {
+    match feature {
+        Feature::Face(t) => mesh.vertices[mesh.triangles[t as usize][0] as usize],
+        Feature::Edge(e) => {
+            let [p, q] = topology.edges()[e as usize].vertices;
+            (mesh.vertices[p as usize] + mesh.vertices[q as usize]) * 0.5
+        }
+        Feature::Vertex(v) => mesh.vertices[v as usize],
     }
 }
 
