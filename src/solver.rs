@@ -544,10 +544,11 @@ impl Solver {
     /// Wall weights are soft: a particle that came closer than `wall_gap` to the wall plane it
     /// saw at the start of the step (so on the side it came from) is put back to that distance and
     /// loses its velocity into the wall; where that plane fills a concave edge or corner, the gap
-    /// is kept from the mesh's faces instead (the plane lies in front of them). Then the motion segment of every particle near a wall is
-    /// checked against the original mesh, and a particle whose segment crosses a triangle is
-    /// stopped just before it: since particles start outside, none can end inside. Returns how
-    /// many particles each of the two corrections moved.
+    /// is kept from the mesh's faces instead (the plane lies in front of them). Then the motion
+    /// segment of every particle near a wall is checked against the original mesh, and a
+    /// particle whose segment crosses a triangle is stopped just before it: since particles
+    /// start outside, none can end inside. Returns how many particles each of the two
+    /// corrections moved.
     ///
     /// Everything is judged in each wall's body frame, so for a moving wall it is the motion
     /// relative to the wall: the segment runs from the old position mapped by the old pose

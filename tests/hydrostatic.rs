@@ -112,7 +112,13 @@ fn bulk_pressure_fit(sim: &Simulation, surface: f32) -> (f64, f64) {
 /// Over the settled window (10 snapshots 0.05 s apart after `settled_tank`): the bulk
 /// pressure fitted linearly in height, averaged (WCSPH pressure is noisy from one step to the
 /// next), as (dp/dz, p at the floor / rho0 g H), and the largest rms speed / sqrt(g H).
+/// Measured once and shared by the tests that judge it.
 fn settled_window() -> (f64, f64, f64) {
+    static WINDOW: std::sync::OnceLock<(f64, f64, f64)> = std::sync::OnceLock::new();
+    *WINDOW.get_or_init(measure_settled_window)
+}
+
+fn measure_settled_window() -> (f64, f64, f64) {
     let (mut sim, surface) = settled_tank();
     let g = 9.81f64;
     let rho0 = sim.solver.params.rho0 as f64;

@@ -143,7 +143,8 @@ pub fn voxelize(
                 d: plane.signed_distance(centre) as f32,
                 two_sided,
                 fills: !two_sided
-                    && plane.signed_distance(feature_point(mesh, topology, feature)) < 0.0,
+                    && feature_point(mesh, topology, feature)
+                        .is_some_and(|f| plane.signed_distance(f) < 0.0),
                 feature,
             }
         })
@@ -169,16 +170,16 @@ fn feature_plane(mesh: &TriMesh, topology: &Topology, feature: Feature, ka: f64)
     }
 }
 
-/// The point a feature's plane is offset from: the vertex, the edge's midpoint; on a face, a
-/// point of the face (its plane passes through it).
-fn feature_point(mesh: &TriMesh, topology: &Topology, feature: Feature) -> DVec3 {
+/// The point an edge or vertex plane is offset from (the edge's midpoint, the vertex); a face's
+/// plane passes through its face and is never offset.
+fn feature_point(mesh: &TriMesh, topology: &Topology, feature: Feature) -> Option<DVec3> {
     match feature {
-        Feature::Face(t) => mesh.vertices[mesh.triangles[t as usize][0] as usize],
+        Feature::Face(_) => None,
         Feature::Edge(e) => {
             let [p, q] = topology.edges()[e as usize].vertices;
-            (mesh.vertices[p as usize] + mesh.vertices[q as usize]) * 0.5
+            Some((mesh.vertices[p as usize] + mesh.vertices[q as usize]) * 0.5)
         }
-        Feature::Vertex(v) => mesh.vertices[v as usize],
+        Feature::Vertex(v) => Some(mesh.vertices[v as usize]),
     }
 }
 
