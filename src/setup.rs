@@ -356,15 +356,21 @@ fn make_motion(m: &MotionSpec) -> Motion {
 fn too_close(w: &SolverWall, info: &WallInfo, p: Vec3A, gap: f32, rest_distance: f32) -> bool {
     let near = w.boundary.query(p).is_some_and(|s| {
         let d = if s.two_sided { s.d.abs() } else { s.d };
-        // half the gap: a lattice laid against a wall starts r from it, and near edges a bit
-        // closer to their planes (0.71 r from a 90 deg valley's filling plane, where the guard
-        // keeps the gap from the faces instead; elsewhere its first step moves them)
+        // half the gap: a lattice laid against a wall starts r from it (the guard's first step
+        // moves particles a little closer than the gap)
         let min = if w.particles.is_some() {
             rest_distance
         } else {
             0.5 * gap
         };
-        d < min
+        if s.fills && w.particles.is_none() {
+            // a plane filling a concave edge or corner lies in front of the faces (0.71 r
+            // from a lattice at a 90 deg valley with k = 0.5, closer with larger k): the guard
+            // keeps the gap from the faces there, so the start does too
+            w.boundary.surface_near(p, min).is_some()
+        } else {
+            d < min
+        }
     });
     near || info.contains(p)
 }

@@ -606,13 +606,21 @@ impl Solver {
                         // The plane is exact on faces only; near edges and vertices keep the
                         // same gap from the mesh itself, or a particle could settle where the
                         // next voxel's plane puts it deep inside the wall's density well.
-                        // (One pass per face of a box corner.)
-                        for _ in 0..3 {
+                        // One pass per face of a concave corner; a particle still too close
+                        // to a third face there stays where it started instead: projecting it
+                        // onto the corner would put every such particle on the same point,
+                        // where they would stay merged for good (nothing separates two
+                        // particles with identical state).
+                        for pass in 0..3 {
                             let Some((dist, away)) = wall.boundary.surface_near(end, gap * 0.999)
                             else {
                                 break;
                             };
-                            end += away * (gap - dist);
+                            end = if pass < 2 {
+                                end + away * (gap - dist)
+                            } else {
+                                start
+                            };
                             stop(v, away, end);
                             hits.0 += 1;
                         }
