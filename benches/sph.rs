@@ -42,7 +42,7 @@ fn force_kernels_x4_over_1000_distances(b: Bencher) {
         .collect();
     b.bench(|| {
         black_box(&r).iter().fold(Vec4::ZERO, |a, &r| {
-            a + k.poly6.grad_over_r_x4(r * r) + k.spiky.magnitude_x4(r) + k.visc.lap_x4(r)
+            a + k.spiky.magnitude_x4(r) + k.visc.lap_x4(r)
         })
     });
 }

@@ -35,7 +35,8 @@ impl Poly6 {
 
 impl Poly6 {
     /// |grad W| / r as a function of r^2: grad W(r_vec) = -grad_over_r(r^2) r_vec. Used by the
-    /// energy-consistent pressure force, which must differentiate the density's own kernel.
+    /// particle-wall baseline's energy-consistent boundary force, which differentiates the
+    /// density the boundary particles add.
     #[inline(always)]
     pub fn grad_over_r(&self, r2: f32) -> f32 {
         if r2 >= self.h2 {
@@ -43,14 +44,6 @@ impl Poly6 {
         }
         let x = self.h2 - r2;
         6.0 * self.norm * x * x
-    }
-
-    /// [`Self::grad_over_r`] of four squared distances at once.
-    #[inline(always)]
-    pub fn grad_over_r_x4(&self, r2: Vec4) -> Vec4 {
-        let x = Vec4::splat(self.h2) - r2;
-        let g = Vec4::splat(6.0 * self.norm) * x * x;
-        Vec4::select(r2.cmpge(Vec4::splat(self.h2)), Vec4::ZERO, g)
     }
 }
 
@@ -231,10 +224,8 @@ mod tests {
     fn four_lane_kernels_match_scalar_ones() {
         let k = Kernels::new(0.08);
         let r = Vec4::new(0.0, 0.031, 0.0799, 0.08);
-        let r2 = r * r;
         for l in 0..4 {
-            let (s, s2) = (r[l], r2[l]);
-            assert_eq!(k.poly6.grad_over_r_x4(r2)[l], k.poly6.grad_over_r(s2));
+            let s = r[l];
             assert_eq!(k.spiky.magnitude_x4(r)[l], k.spiky.magnitude(s));
             assert_eq!(k.visc.lap_x4(r)[l], k.visc.lap(s));
         }

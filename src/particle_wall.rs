@@ -386,6 +386,7 @@ mod tests {
             wall_gap: 0.25 * h,
             artificial_viscosity: 0.02,
             pressure_terms: PressureTerms::Consistent,
+            pressure_gradient_scale: 1.0,
         }
     }
 

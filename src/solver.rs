@@ -32,9 +32,14 @@ pub enum Slip {
 /// Which pair of pressure terms the solver uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PressureTerms {
-    /// The gradient of the internal energy the density implies: fluid pairs
-    /// -m (p_i/rho_i^2 + p_j/rho_j^2) grad W_poly6, wall -(p_i/rho_i^2) dF_rho/dd n. Conserves
-    /// energy (up to time stepping) with the poly6 density and the wall weight F_rho.
+    /// Energy-consistent terms: the wall term -(p_i/rho_i^2) dF_rho/dd n is the gradient of the
+    /// internal energy that the wall weight F_rho adds, and the fluid pairs use the same
+    /// symmetric form, -m (p_i/rho_i^2 + p_j/rho_j^2) grad W, with SPEC's spiky gradient
+    /// (scaled by `Params::pressure_gradient_scale`). The poly6 gradient would make the pair
+    /// term exactly the energy's gradient, but it vanishes as r -> 0: compressed pairs then
+    /// collapse onto each other (a settled tank had most particles closer than r to a
+    /// neighbour and lost 10 % of its volume). The spiky gradient grows as r -> 0 and a closed
+    /// box still gains no energy.
     Consistent,
     /// SPEC sec. 2-3 as written: Müller's spiky-gradient pair force and the mirror wall force
     /// p_i F_p(alpha) n. Not the gradient of any energy: next to walls it pumps energy in (a
@@ -64,6 +69,10 @@ pub struct Params {
     /// Monaghan's artificial viscosity alpha (0 = off).
     pub artificial_viscosity: f32,
     pub pressure_terms: PressureTerms,
+    /// Factor on the spiky gradient of the consistent pair term: 1 / its lattice moment
+    /// (`setup::lattice_gradient_moment`), so that on the rest lattice the discrete gradient
+    /// of a linear pressure field is exact, as the mass calibration makes its density exact.
+    pub pressure_gradient_scale: f32,
 }
 
 impl Params {
@@ -385,6 +394,7 @@ impl Solver {
             prm.sound_speed,
         );
         let h2 = h * h;
+        let grad_mass = mass * prm.pressure_gradient_scale;
         let Particles {
             pos,
             vel,
@@ -429,9 +439,9 @@ impl Solver {
                     // one division per term family (divisions dominate the lane arithmetic)
                     let inv_rho_j = Vec4::ONE / rho_j;
                     let pressure = if consistent {
-                        // -m (p_i/rho_i^2 + p_j/rho_j^2) grad W, grad W = -g(r) r_vec
+                        // -m (p_i/rho_i^2 + p_j/rho_j^2) grad W_spiky, lattice-calibrated
                         let pj = p_j * inv_rho_j * inv_rho_j;
-                        mass * (pi_over_rho2 + pj) * k.poly6.grad_over_r_x4(r2)
+                        grad_mass * (pi_over_rho2 + pj) * k.spiky.magnitude_x4(r) / r
                     } else {
                         // eq. 6: -sum m (p_i + p_j) / (2 rho_j) grad W_spiky, divided by rho_i
                         let w = (0.5 * mass / rho_i) * (pi + p_j) * inv_rho_j;
