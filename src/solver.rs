@@ -608,31 +608,37 @@ impl Solver {
                         // faces: a lattice sits 0.71 r from it at a 90 deg edge (k = 0.5), so
                         // holding the gap from it would pin the edge column off its place. The
                         // mesh check below keeps the gap from each face there instead.
+                        // (directions pushed so far)
+                        let mut pushes = 0;
                         if d < gap * 0.999 && !ws.fills[i] {
                             end += n * (gap - d);
                             stop(v, n, end);
                             hits.0 += 1;
+                            pushes = 1;
                         }
                         // The plane is exact on faces only; near edges and vertices keep the
                         // same gap from the mesh itself, or a particle could settle where the
                         // next voxel's plane puts it deep inside the wall's density well.
-                        // One pass per face of a concave corner; a particle still too close
-                        // to a third face there stays where it started instead: projecting it
-                        // onto the corner would put every such particle on the same point,
-                        // where they would stay merged for good (nothing separates two
-                        // particles with identical state).
-                        for pass in 0..3 {
+                        // One push per face of a concave corner; a particle that would need a
+                        // third stays where it started instead: projecting it onto the corner
+                        // would put every such particle on the same point, where they would
+                        // stay merged for good (nothing separates two identical particles).
+                        for _ in 0..3 {
                             let Some((dist, away)) = wall.boundary.surface_near(end, gap * 0.999)
                             else {
                                 break;
                             };
-                            end = if pass < 2 {
+                            end = if pushes < 2 {
                                 end + away * (gap - dist)
                             } else {
                                 start
                             };
                             stop(v, away, end);
                             hits.0 += 1;
+                            if pushes == 2 {
+                                break;
+                            }
+                            pushes += 1;
                         }
                     } else if wall.particles.is_none() && (end - start).length_squared() < h * h {
                         // No voxel within h + a at the start: the mesh is more than h away.
