@@ -13,8 +13,11 @@ const W: f32 = 0.32;
 /// A 0.32 m square tank filled 0.2 m deep (2,560 particles), settled for 3 s. Artificial
 /// viscosity 0.1 (the default is 0.02) damps the start-up sloshing within CI's time. (A tank
 /// 8 particles wide, 0.16 m, is mostly wall: 75 % of it lies within h of a side wall.)
-/// Returns the simulation and the free-surface height (mean height of the top layer + r).
-fn settled_tank() -> (Simulation, f32) {
+/// The tank's walls lie on voxel faces (the voxel grid starts at the origin); `offset` shifts
+/// the whole scene along the diagonal. Returns the simulation and the free-surface height above
+/// the floor (mean height of the top layer + r).
+fn settled_tank(offset: f32) -> (Simulation, f32) {
+    let (lo, top, fill) = (offset, W + offset, 0.2 + offset);
     let toml = format!(
         r#"
         [simulation]
@@ -24,11 +27,12 @@ fn settled_tank() -> (Simulation, f32) {
         viscosity = 0.05
         artificial_viscosity = 0.1
         [[fluid_block]]
-        min = [0.0, 0.0, 0.0]
-        max = [{W}, {W}, 0.2]
+        min = [{lo}, {lo}, {lo}]
+        max = [{top}, {top}, {fill}]
         [[wall]]
-        box = {{ min = [0.0, 0.0, 0.0], max = [{W}, {W}, 0.3] }}
-        "#
+        box = {{ min = [{lo}, {lo}, {lo}], max = [{top}, {top}, {}] }}
+        "#,
+        0.3 + offset
     );
     let mut sim = simulation(&toml, std::path::Path::new("."));
     while sim.solver.time < 3.0 {
@@ -42,7 +46,7 @@ fn settled_tank() -> (Simulation, f32) {
         .map(|x| x.z)
         .filter(|&z| z > zmax - R)
         .collect();
-    let surface = top.iter().sum::<f32>() / top.len() as f32 + R;
+    let surface = top.iter().sum::<f32>() / top.len() as f32 + R - offset;
     (sim, surface)
 }
 
@@ -53,7 +57,7 @@ fn side_dist(x: Vec3A) -> f32 {
 /// Density next to walls, edges and corners equals rho0 like the bulk (no deficiency).
 #[test]
 fn hydrostatic_tank_has_rest_density_next_to_walls() {
-    let (sim, surface) = settled_tank();
+    let (sim, surface) = settled_tank(0.0);
     let p = &sim.solver.particles;
     let (rho0, h) = (sim.solver.params.rho0, sim.solver.params.h);
     let (mut near, mut bulk) = (Vec::new(), Vec::new());
@@ -94,7 +98,7 @@ fn hydrostatic_tank_has_rest_density_next_to_walls() {
 #[test]
 #[ignore = "fails: at k = 0.5 one pair per floor corner sits 2e-6-2e-5 m apart at zero pressure (the corner's one-plane wall density is 58 % short of the exact one); with k = 0.75 the nearest pair is 1.11 r; see README, the hydrostatic tank"]
 fn hydrostatic_tank_has_no_collapsed_pairs() {
-    let (sim, _) = settled_tank();
+    let (sim, _) = settled_tank(0.0);
     let p = &sim.solver.particles.pos;
     let r = sim.solver.params.radius;
     let mut nearest = f32::MAX;
@@ -115,12 +119,13 @@ fn hydrostatic_tank_has_no_collapsed_pairs() {
 
 /// Least-squares p = a z + b over the bulk (away from side walls, floor and surface):
 /// returns (dp/dz, p at the floor).
-fn bulk_pressure_fit(sim: &Simulation, surface: f32) -> (f64, f64) {
+fn bulk_pressure_fit(sim: &Simulation, surface: f32, offset: f32) -> (f64, f64) {
     let p = &sim.solver.particles;
     let h = sim.solver.params.h;
     let (mut n, mut sz, mut szz, mut sp, mut szp) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
     for (i, x) in p.pos.iter().enumerate() {
-        if side_dist(*x) > h && x.z > h && x.z < surface - h {
+        let x = *x - Vec3A::splat(offset);
+        if side_dist(x) > h && x.z > h && x.z < surface - h {
             let (z, pr) = (x.z as f64, p.pressure[i] as f64);
             n += 1.0;
             sz += z;
@@ -139,11 +144,11 @@ fn bulk_pressure_fit(sim: &Simulation, surface: f32) -> (f64, f64) {
 /// Measured once and shared by the tests that judge it.
 fn settled_window() -> (f64, f64, f64) {
     static WINDOW: std::sync::OnceLock<(f64, f64, f64)> = std::sync::OnceLock::new();
-    *WINDOW.get_or_init(measure_settled_window)
+    *WINDOW.get_or_init(|| measure_settled_window(0.0))
 }
 
-fn measure_settled_window() -> (f64, f64, f64) {
-    let (mut sim, surface) = settled_tank();
+fn measure_settled_window(offset: f32) -> (f64, f64, f64) {
+    let (mut sim, surface) = settled_tank(offset);
     let g = 9.81f64;
     let rho0 = sim.solver.params.rho0 as f64;
     let (mut slope, mut floor, mut rms) = (0.0, 0.0, 0.0f64);
@@ -153,7 +158,7 @@ fn measure_settled_window() -> (f64, f64, f64) {
         while sim.solver.time < t {
             sim.step(1.0);
         }
-        let (s, f) = bulk_pressure_fit(&sim, surface);
+        let (s, f) = bulk_pressure_fit(&sim, surface, offset);
         slope += s / samples as f64;
         floor += f / samples as f64;
         let v = &sim.solver.particles.vel;
@@ -194,6 +199,15 @@ fn hydrostatic_tank_has_hydrostatic_bottom_pressure() {
 #[test]
 fn hydrostatic_tank_comes_to_rest() {
     let (_, _, rms) = settled_window();
+    assert!(rms < 0.01, "residual rms speed {rms} sqrt(g H)");
+}
+
+/// The same tank shifted by half a voxel, so that its walls pass through voxel centres: no
+/// alignment of mesh and voxel grid is special for a user's scene.
+#[test]
+#[ignore = "fails: rms speed up to 5.1 % of sqrt(g H) (0.071 m/s): the lattice next to every edge now sits where the nearest voxel switches from the edge plane to a face plane; see README, the hydrostatic tank"]
+fn hydrostatic_tank_off_the_voxel_grid_comes_to_rest() {
+    let (_, _, rms) = measure_settled_window(0.5 * 2.0 * R);
     assert!(rms < 0.01, "residual rms speed {rms} sqrt(g H)");
 }
 
