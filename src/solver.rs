@@ -37,9 +37,9 @@ pub enum PressureTerms {
     /// symmetric form, -m (p_i/rho_i^2 + p_j/rho_j^2) grad W, with SPEC's spiky gradient
     /// (scaled by `Params::pressure_gradient_scale`). The poly6 gradient would make the pair
     /// term exactly the energy's gradient, but it vanishes as r -> 0: compressed pairs then
-    /// collapse onto each other (a settled tank had most particles closer than r to a
-    /// neighbour and lost 10 % of its volume). The spiky gradient grows as r -> 0 and a closed
-    /// box still gains no energy.
+    /// collapse onto each other (a settled tank of 2,560 particles had 2,296 pairs closer than
+    /// r and lost 10 % of its volume). The spiky gradient grows as r -> 0 and a closed box
+    /// still gains no energy.
     Consistent,
     /// SPEC sec. 2-3 as written: Müller's spiky-gradient pair force and the mirror wall force
     /// p_i F_p(alpha) n. Not the gradient of any energy: next to walls it pumps energy in (a
@@ -603,13 +603,12 @@ impl Solver {
                         let n =
                             frame.map_or(ws.normal[i], |(before, _)| before.unrotate(ws.normal[i]));
                         let d = d_old + (end - start).dot(n);
-                        // (a hair of slack so particles resting at the gap are not re-pushed)
-                        // A plane that fills a concave edge or corner lies in front of the
-                        // faces: a lattice sits 0.71 r from it at a 90 deg edge (k = 0.5), so
-                        // holding the gap from it would pin the edge column off its place. The
-                        // mesh check below keeps the gap from each face there instead.
-                        // (directions pushed so far)
-                        let mut pushes = 0;
+                        let mut pushes = 0; // directions pushed so far
+                                            // (a hair of slack so particles resting at the gap are not re-pushed)
+                                            // A plane that fills a concave edge or corner lies in front of the
+                                            // faces: a lattice sits 0.71 r from it at a 90 deg edge (k = 0.5), so
+                                            // holding the gap from it would pin the edge column off its place. The
+                                            // mesh check below keeps the gap from each face there instead.
                         if d < gap * 0.999 && !ws.fills[i] {
                             end += n * (gap - d);
                             stop(v, n, end);
