@@ -299,17 +299,7 @@ impl Simulation {
 /// equilibrium. So the mass is rho0 s^3 divided by this sum (SPEC's rho0 (2r)^3 up to 1 %).
 pub fn lattice_density_sum(s: f64, h: f64) -> f64 {
     let kernel = crate::kernels::Poly6::new(h as f32);
-    let n = (h / s).ceil() as i32;
-    let mut sum = 0.0;
-    for i in -n..=n {
-        for j in -n..=n {
-            for k in -n..=n {
-                let r2 = ((i * i + j * j + k * k) as f64) * s * s;
-                sum += kernel.w_r2(r2 as f32) as f64;
-            }
-        }
-    }
-    sum * s.powi(3)
+    sum_over_lattice(s, h, |x| kernel.w_r2(x.length_squared() as f32) as f64) * s.powi(3)
 }
 
 /// Lattice moment of the spiky gradient, sum over a cubic lattice of spacing `s` of
@@ -320,18 +310,30 @@ pub fn lattice_density_sum(s: f64, h: f64) -> f64 {
 /// gradient. The solver divides by it.
 pub fn lattice_gradient_moment(s: f64, h: f64) -> f64 {
     let kernel = crate::kernels::SpikyGrad::new(h as f32);
+    let moment = sum_over_lattice(s, h, |x| {
+        let r = x.length();
+        if r > 0.0 {
+            kernel.magnitude(r as f32) as f64 * x.z * x.z / r
+        } else {
+            0.0
+        }
+    });
+    moment * s.powi(3) / lattice_density_sum(s, h)
+}
+
+/// Sum of `term` over the points of a cubic lattice of spacing `s` (one of them at the origin)
+/// out to h on each axis: every point a kernel of support h can reach.
+fn sum_over_lattice(s: f64, h: f64, term: impl Fn(DVec3) -> f64) -> f64 {
     let n = (h / s).ceil() as i32;
     let mut sum = 0.0;
     for i in -n..=n {
         for j in -n..=n {
-            for k in 1..=n {
-                let r = ((i * i + j * j + k * k) as f64).sqrt() * s;
-                // both signs of k at once
-                sum += 2.0 * kernel.magnitude(r as f32) as f64 * (k as f64 * s).powi(2) / r;
+            for k in -n..=n {
+                sum += term(DVec3::new(i as f64, j as f64, k as f64) * s);
             }
         }
     }
-    sum * s.powi(3) / lattice_density_sum(s, h)
+    sum
 }
 
 fn corners(lo: DVec3, hi: DVec3) -> impl Iterator<Item = DVec3> {
