@@ -72,6 +72,16 @@ impl SpikyGrad {
         self.norm * x * x
     }
 
+    /// |grad W|(r) r / 3 as a function of r^2, 0 from h on: one neighbour's share of the
+    /// isotropic gradient moment (see the solver's density pass). Branch-free, so that sums
+    /// over neighbours vectorize.
+    #[inline(always)]
+    pub fn moment_r2(&self, r2: f32) -> f32 {
+        let r = r2.sqrt();
+        let x = (self.h - r).max(0.0);
+        self.norm / 3.0 * x * x * r
+    }
+
     /// [`Self::magnitude`] of four distances at once.
     #[inline(always)]
     pub fn magnitude_x4(&self, r: Vec4) -> Vec4 {

@@ -67,6 +67,23 @@ pub fn viscosity_centroid_depth(alpha: f32) -> f32 {
     2.0 * (1.0 - 1.25 * s + 0.4 * s * s) / (1.0 + a)
 }
 
+/// Wall gradient moment M_w(alpha): the isotropic part (a third of the trace) of the spiky
+/// gradient's moment, the integral of |grad W|(s) s / 3 over the half-space behind the plane,
+/// M_w = (1 - alpha)^4 (2 alpha^2 + 2 alpha + 1) / 2. The full-space integral is 1: it is the
+/// factor by which SPH's pressure gradient of a linear field falls short, so the wall's share
+/// completes a particle's moment next to a wall (see `solver`). M_w(0) = 1/2.
+#[inline]
+pub fn gradient_moment(alpha: f32) -> f32 {
+    if alpha < 0.0 {
+        return 1.0 - gradient_moment(-alpha);
+    }
+    if alpha >= 1.0 {
+        return 0.0;
+    }
+    let om = 1.0 - alpha;
+    0.5 * om * om * om * om * ((2.0 * alpha + 2.0) * alpha + 1.0)
+}
+
 /// Wall pressure factor F_p(alpha): with the mirror assumption (wall pressure p_i, density rho0)
 /// eq. 6 integrates to the force density p_i F_p n along the wall normal. F_p(0) = 3 / (2h).
 /// The gradient integrates to zero over all space, so behind the plane F_p(-alpha) = F_p(alpha).
@@ -186,6 +203,19 @@ mod tests {
         }
     }
 
+    #[test]
+    fn gradient_moment_is_the_spiky_moment_half_space_integral() {
+        let h = 0.08f64;
+        let k = Kernels::new(h as f32);
+        for alpha in ALPHAS {
+            let num = half_space_integral(h, alpha * h, |r, _| {
+                k.spiky.magnitude(r as f32) as f64 * r / 3.0
+            });
+            let ours = gradient_moment(alpha as f32) as f64;
+            assert!((num - ours).abs() < 2e-3, "alpha {alpha}: {num} vs {ours}");
+        }
+    }
+
     /// The slope of the half-space integral is the integral over the bounding plane: check
     /// -dF_rho/dd against a direct quadrature of rho0 W over the plane at distance d.
     #[test]
@@ -224,5 +254,8 @@ mod tests {
         assert!(density(0.9999, rho0) < 1e-6 * rho0);
         assert_eq!(pressure(1.0, h), 0.0);
         assert_eq!(density(-1.5, rho0), rho0);
+        assert!((gradient_moment(e) - gradient_moment(-e)).abs() < 1e-4);
+        assert_eq!(gradient_moment(1.0), 0.0);
+        assert_eq!(gradient_moment(-1.5), 1.0);
     }
 }
