@@ -1400,3 +1400,108 @@ fn concave_feature_planes_fill_and_convex_ones_cut() {
         assert!(counts.iter().all(|&c| c > 0), "{counts:?}");
     }
 }
+
+/// A box tank (a = 0.02 m, k = 0.5, h = 2a) as the solver builds it, its walls on voxel faces
+/// (`offset` 0) or through voxel centres (`offset` a/2).
+fn tank_boundary(offset: f64) -> DiscreteBoundary {
+    let lo = DVec3::splat(offset);
+    let mesh = TriMesh::from_box(lo, lo + DVec3::new(0.32, 0.32, 0.3));
+    DiscreteBoundary::build(&mesh, WallKind::Container, 0.02, 0.5, 0.06, "tank").unwrap()
+}
+
+/// Along a face, the blended wall weights are SPEC's one-plane weights of the nearest voxel.
+#[test]
+fn smooth_wall_weights_are_the_face_planes_along_a_face() {
+    use polywall::wall::weights;
+    let (h, rho0) = (0.04f32, 1000.0f32);
+    let mut rng = StdRng::seed_from_u64(11);
+    for offset in [0.0, 0.01] {
+        let boundary = tank_boundary(offset);
+        for _ in 0..200 {
+            // over the floor's middle, up to h above it
+            let o = offset as f32;
+            let p = Vec3A::new(
+                o + rng.random_range(0.1..0.22),
+                o + rng.random_range(0.1..0.22),
+                o + rng.random_range(0.001..0.04),
+            );
+            let plane = boundary.query(p).unwrap();
+            let smooth = boundary.smooth_weights(p, h, rho0).unwrap();
+            let alpha = plane.d / h;
+            assert!(
+                (smooth.density - weights::density(alpha, rho0)).abs() < 1e-3,
+                "{p}"
+            );
+            let grad = plane.normal * (weights::density_slope(alpha, rho0) / h);
+            assert!((smooth.density_grad - grad).length() < 1e-3 * grad.length().max(1.0));
+            assert!((smooth.moment - weights::gradient_moment(alpha)).abs() < 1e-6);
+        }
+    }
+}
+
+/// Next to a 90 degree valley, where the nearest voxel switches from the edge plane to a face
+/// plane, the nearest voxel's density jumps; the blended density changes smoothly, and its
+/// gradient (which the pressure force uses) is the derivative of the density itself.
+#[test]
+fn smooth_wall_density_is_continuous_across_plane_switches() {
+    use polywall::wall::weights;
+    let (h, rho0) = (0.04f32, 1000.0f32);
+    for offset in [0.0f32, 0.01] {
+        let boundary = tank_boundary(offset as f64);
+        // r = 0.01 from the x = offset wall, mid-height, y from the y wall outwards
+        let at = |y: f32| Vec3A::new(offset + 0.01, offset + y, offset + 0.15);
+        // the density's own slope is at most about rho0 / h per unit length: 0.25 kg/m^3 a step
+        let step = 1e-5f32;
+        let (mut nearest_jump, mut smooth_jump) = (0.0f32, 0.0f32);
+        let mut y = 0.005;
+        while y < 0.07 {
+            let (p, q) = (at(y), at(y + step));
+            let one_plane = |x: Vec3A| {
+                let s = boundary.query(x).unwrap();
+                weights::density(s.d / h, rho0)
+            };
+            let smooth = |x: Vec3A| boundary.smooth_weights(x, h, rho0).unwrap().density;
+            nearest_jump = nearest_jump.max((one_plane(q) - one_plane(p)).abs());
+            smooth_jump = smooth_jump.max((smooth(q) - smooth(p)).abs());
+            y += step;
+        }
+        println!("offset {offset}: largest change over 0.01 mm: nearest voxel {nearest_jump:.2}, blended {smooth_jump:.3} kg/m^3");
+        assert!(
+            nearest_jump > 0.03 * rho0,
+            "the nearest-voxel rule should jump here"
+        );
+        assert!(
+            smooth_jump < 0.001 * rho0,
+            "blended density jumps by {smooth_jump}"
+        );
+    }
+    // the gradient against central differences, at random points near the tank's floor corner
+    let boundary = tank_boundary(0.0);
+    let mut rng = StdRng::seed_from_u64(5);
+    let e = 1e-5f32;
+    for _ in 0..300 {
+        let p = Vec3A::new(
+            rng.random_range(0.008..0.07),
+            rng.random_range(0.008..0.07),
+            rng.random_range(0.008..0.07),
+        );
+        // the blend is trilinear between voxel centres: its gradient steps where p crosses
+        // a plane of centres, so central differences straddling one are skipped
+        let to_centres = (p / 0.02 - 0.5).fract().abs();
+        if to_centres.min_element() < 1e-3 || to_centres.max_element() > 1.0 - 1e-3 {
+            continue;
+        }
+        let w = boundary.smooth_weights(p, h, rho0).unwrap();
+        let rho = |x: Vec3A| boundary.smooth_weights(x, h, rho0).unwrap().density;
+        let fd = Vec3A::new(
+            rho(p + Vec3A::X * e) - rho(p - Vec3A::X * e),
+            rho(p + Vec3A::Y * e) - rho(p - Vec3A::Y * e),
+            rho(p + Vec3A::Z * e) - rho(p - Vec3A::Z * e),
+        ) / (2.0 * e);
+        assert!(
+            (fd - w.density_grad).length() < 0.01 * w.density_grad.length().max(rho0 / h),
+            "{p}: finite differences {fd} vs {}",
+            w.density_grad
+        );
+    }
+}

@@ -15,7 +15,7 @@ use super::voxelizer::{
     cell_key, cell_of_key, clip_segment, closest_point_on_triangle, voxelize, Grid, Voxel,
     Voxelization, CELL_LIMIT,
 };
-use super::{Crossing, WallKind, WallSample};
+use super::{weights, Crossing, WallKind, WallSample};
 
 /// A wall mesh turned into voxels with planes, in the mesh's own (body) frame.
 #[derive(Clone, Debug)]
@@ -30,6 +30,29 @@ pub struct DiscreteBoundary {
     candidates: CandidateLists,
     /// Closed bounds of all voxels: crossing segments are clipped to them.
     voxel_bounds: (DVec3, DVec3),
+}
+
+/// Wall weights blended over the voxel grid ([`DiscreteBoundary::smooth_weights`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SmoothWeights {
+    /// Wall density weight F_rho (kg/m^3).
+    pub density: f32,
+    /// Its gradient with respect to the particle's position.
+    pub density_grad: Vec3A,
+    /// The wall's share of the isotropic gradient moment.
+    pub moment: f32,
+}
+
+impl SmoothWeights {
+    /// One plane's weights at signed distance `d` along its normal `n`: SPEC's sec. 3 values.
+    fn of_plane(d: f32, n: Vec3A, h: f32, rho0: f32) -> SmoothWeights {
+        let alpha = d / h;
+        SmoothWeights {
+            density: weights::density(alpha, rho0),
+            density_grad: n * (weights::density_slope(alpha, rho0) / h),
+            moment: weights::gradient_moment(alpha),
+        }
+    }
 }
 
 /// The voxel nearest to a point.
@@ -150,6 +173,76 @@ impl DiscreteBoundary {
             normal: voxel.normal,
             two_sided: voxel.two_sided,
             fills: voxel.fills,
+        })
+    }
+
+    /// The wall weights at `p` that the density pass needs, continuous across the voxels'
+    /// plane switches: for each of the 8 voxel-grid cell centres around `p`, the plane of its
+    /// nearest voxel (a voxel's own centre: that voxel) gives the density
+    /// weight F_rho (eq. 10) and the gradient moment at `p`; these are blended trilinearly.
+    /// Where the planes agree (along a face) this is SPEC's one-plane value; where they differ
+    /// (at edges and vertices) the nearest-voxel rule jumps, by 0.087 rho0 at a 90 degree
+    /// valley, while this ramps over one voxel. `None` when no centre around `p` has a voxel
+    /// within reach.
+    pub fn smooth_weights(&self, p: Vec3A, h: f32, rho0: f32) -> Option<SmoothWeights> {
+        let a = self.grid.cell_size as f32;
+        let u = p / a - 0.5;
+        let base = u.floor();
+        let t = u - base;
+        // voxel j's plane seen from p: signed distance and normal, a shell's turned to p's side
+        let seen = |j: u32| {
+            let v = &self.voxelization.voxels[j as usize];
+            let d = (p - v.centre).dot(v.normal) + v.d;
+            if v.two_sided && d < 0.0 {
+                (-d, -v.normal)
+            } else {
+                (d, v.normal)
+            }
+        };
+        if let Some(j) = self.candidates.uniform_plane(base.as_ivec3()) {
+            let (d, n) = seen(j);
+            return Some(SmoothWeights::of_plane(d, n, h, rho0));
+        }
+        // distinct planes seen from p (d, n) with their summed trilinear weight and its
+        // gradient (several centres often share a plane: evaluated once)
+        let mut planes = [(0.0, Vec3A::ZERO, 0.0, Vec3A::ZERO); 8];
+        let mut count = 0;
+        for corner in 0..8 {
+            let bit = Vec3A::new(
+                (corner & 1) as f32,
+                ((corner >> 1) & 1) as f32,
+                ((corner >> 2) & 1) as f32,
+            );
+            let Some(j) = self.candidates.nearest_to_centre((base + bit).as_ivec3()) else {
+                continue;
+            };
+            let (d, n) = seen(j);
+            // trilinear weight (t or 1 - t per axis) and its gradient
+            let sign = 2.0 * bit - Vec3A::ONE;
+            let w = Vec3A::ONE - bit + t * sign;
+            let dw = sign / a;
+            let weight = w.x * w.y * w.z;
+            let dweight = Vec3A::new(dw.x * w.y * w.z, w.x * dw.y * w.z, w.x * w.y * dw.z);
+            let same = |q: &&mut (f32, Vec3A, f32, Vec3A)| {
+                (q.0 - d).abs() <= 1e-6 * h && q.1.dot(n) > 1.0 - 1e-6
+            };
+            match planes[..count].iter_mut().find(same) {
+                Some(q) => (q.2, q.3) = (q.2 + weight, q.3 + dweight),
+                None => {
+                    planes[count] = (d, n, weight, dweight);
+                    count += 1;
+                }
+            }
+        }
+        (count > 0).then(|| {
+            let mut blend = SmoothWeights::default();
+            for &(d, n, weight, dweight) in &planes[..count] {
+                let one = SmoothWeights::of_plane(d, n, h, rho0);
+                blend.density += weight * one.density;
+                blend.density_grad += one.density_grad * weight + dweight * one.density;
+                blend.moment += weight * one.moment;
+            }
+            blend
         })
     }
 
@@ -298,6 +391,7 @@ impl DiscreteBoundary {
             + map_bytes(&self.voxel_of_cell)
             + self.candidates.list_of_cell.heap_bytes()
             + vec_bytes(&self.candidates.offsets)
+            + vec_bytes(&self.candidates.uniform_stencil)
             + vec_bytes(&self.candidates.voxels)
     }
 }
@@ -330,6 +424,9 @@ struct CandidateLists {
     /// Added to |p - c| in the scan's stopping bound to absorb f32 rounding (length units).
     stop_slack: f32,
     reach_squared: f32,
+    /// Per list: the 8 query cells from this one to +1 on each axis have centres whose nearest
+    /// voxels share one plane (so a particle amid those centres sees that plane alone).
+    uniform_stencil: Vec<bool>,
 }
 
 /// Query cells are indexed by a dense array over their bounding box when that has at most this
@@ -466,6 +563,24 @@ impl CandidateLists {
             list_offsets.push(flat.len() as u32);
         }
         let list_of_cell = CellIndex::new(&cells, DENSE_FACTOR);
+        let first = |cell: IVec3| {
+            let list = list_of_cell.get(cell)? as usize;
+            (list_offsets[list] < list_offsets[list + 1]).then(|| flat[list_offsets[list] as usize])
+        };
+        let uniform_stencil = cells
+            .par_iter()
+            .map(|&key| {
+                let cell = cell_of_key(key);
+                let Some(own) = first(cell) else {
+                    return false;
+                };
+                (1..8).all(|c| {
+                    let corner = cell + IVec3::new(c & 1, (c >> 1) & 1, (c >> 2) & 1);
+                    first(corner)
+                        .is_some_and(|v| coplanar(&voxels[v as usize], &voxels[own as usize]))
+                })
+            })
+            .collect();
         let reach = reach as f32;
         CandidateLists {
             list_of_cell,
@@ -475,7 +590,24 @@ impl CandidateLists {
             inv_cell_size: (1.0 / grid.cell_size) as f32,
             stop_slack: ((half - 0.5) * grid.cell_size) as f32,
             reach_squared: reach * reach,
+            uniform_stencil,
         }
+    }
+
+    /// The voxel nearest to the centre of `cell` (a query cell: one within reach of a voxel),
+    /// the first of its candidates: they come sorted by their distance from the centre. Equal
+    /// distances go to the lower (z, y, x) offset, not the lower voxel index as in `nearest`;
+    /// either is a fixed choice per cell.
+    /// The voxel of `cell`'s centre when the 8-cell stencil from `cell` is uniform.
+    fn uniform_plane(&self, cell: IVec3) -> Option<u32> {
+        let list = self.list_of_cell.get(cell)? as usize;
+        self.uniform_stencil[list].then(|| self.voxels[self.offsets[list] as usize])
+    }
+
+    fn nearest_to_centre(&self, cell: IVec3) -> Option<u32> {
+        let list = self.list_of_cell.get(cell)? as usize;
+        (self.offsets[list] < self.offsets[list + 1])
+            .then(|| self.voxels[self.offsets[list] as usize])
     }
 
     fn nearest(&self, voxels: &[Voxel], p: Vec3A) -> Option<NearestVoxel> {
@@ -511,6 +643,16 @@ impl CandidateLists {
         }
         (best.distance_squared <= self.reach_squared).then_some(best)
     }
+}
+
+/// Whether two voxels' planes are the same plane (up to f32 rounding of their offsets), with
+/// the same sidedness.
+fn coplanar(a: &Voxel, b: &Voxel) -> bool {
+    let offset = |v: &Voxel| v.centre.dot(v.normal) - v.d;
+    let scale = 1e-6 * (1.0 + a.centre.abs().max_element() + b.centre.abs().max_element());
+    a.two_sided == b.two_sided
+        && a.normal.dot(b.normal) > 1.0 - 1e-6
+        && (offset(a) - offset(b)).abs() <= scale
 }
 
 /// Whether the voxel at lattice offset `nearer` is strictly nearer than the one at `farther`
