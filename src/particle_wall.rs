@@ -124,11 +124,25 @@ impl ParticleWall {
 
     /// Density the wall adds at `x`: rho0 sum_b V_b W(x - x_b).
     pub fn density(&self, x: Vec3A, kernels: &Kernels, rho0: f32) -> f32 {
+        rho0 * self.volume_sum(x, |r2| kernels.poly6.w_r2(r2))
+    }
+
+    /// The wall's share of the gradient moment at `x` (see the solver's density pass):
+    /// sum_b V_b |grad W_spiky|(r) r / 3, as for a fluid neighbour.
+    pub fn gradient_moment(&self, x: Vec3A, kernels: &Kernels) -> f32 {
+        self.volume_sum(x, |r2| {
+            let r = r2.sqrt();
+            kernels.spiky.magnitude(r) * r / 3.0
+        })
+    }
+
+    /// sum_b V_b f(|x - x_b|^2) over the boundary particles near `x`; `f` must vanish beyond h.
+    fn volume_sum(&self, x: Vec3A, f: impl Fn(f32) -> f32) -> f32 {
         let mut sum = 0.0;
         self.for_each_near(x, |b| {
-            sum += self.volume[b] * kernels.poly6.w_r2((x - self.pos[b]).length_squared())
+            sum += self.volume[b] * f((x - self.pos[b]).length_squared())
         });
-        rho0 * sum
+        sum
     }
 
     /// Acceleration the wall gives a fluid particle at `x` with velocity `v`, pressure `p` and
@@ -372,24 +386,6 @@ mod tests {
         assert!((rho / 1000.0 - 1.0).abs() < 0.01, "{rho}");
     }
 
-    fn params(h: f32) -> Params {
-        Params {
-            radius: 0.25 * h,
-            h,
-            mass: 1.0,
-            rho0: 1000.0,
-            mu: 0.01,
-            sound_speed: 20.0,
-            gravity: Vec3A::ZERO,
-            cfl: 0.4,
-            fixed_dt: None,
-            wall_gap: 0.25 * h,
-            artificial_viscosity: 0.02,
-            pressure_terms: PressureTerms::Consistent,
-            pressure_gradient_scale: 1.0,
-        }
-    }
-
     /// Over a large sheet the pressure acceleration is the gradient of the wall density
     /// rho0 (1 - (d/h)^2)^4: -(p/rho^2) dF/dd along the normal, no tangential part; and on a
     /// free-slip sheet a particle sliding along it feels no tangential force at all.
@@ -399,7 +395,7 @@ mod tests {
         let h = 4.0 * s as f32;
         let k = Kernels::new(h);
         let wall = ParticleWall::sample(&square(0.2), s, &k);
-        let prm = params(h);
+        let prm = crate::solver::tests::params(h);
         let d = 0.5 * h;
         let x = Vec3A::new(0.1, 0.1, d);
         let (p, rho) = (2000.0, 1000.0);

@@ -56,9 +56,20 @@ pub struct Simulation {
     pub threads: usize,
     /// Distance to a wall plane below which the guard pushes a particle back; auto = r.
     pub wall_gap: Auto,
+    /// How a particle samples the walls' density: blended over the voxel grid, or SPEC's
+    /// nearest voxel's plane alone.
+    pub wall_density: WallDensitySpec,
     /// Particles leaving this box are removed; auto = everything in the scene, grown by half
     /// its size on every side.
     pub domain: Option<BoxSpec>,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum WallDensitySpec {
+    #[default]
+    Smooth,
+    Nearest,
 }
 
 impl Default for Simulation {
@@ -72,6 +83,7 @@ impl Default for Simulation {
             cfl: 0.4,
             threads: 0,
             wall_gap: Auto::Auto,
+            wall_density: WallDensitySpec::Smooth,
             domain: None,
         }
     }

@@ -7,7 +7,9 @@ use glam::{DVec3, Vec3A};
 use crate::kernels::Kernels;
 use crate::motion::{rotation_from_deg, Keyframe, Motion};
 use crate::particle_wall::ParticleWall;
-use crate::scene::{Auto, BoundarySpec, KindSpec, MotionSpec, PressureTermsSpec, Scene, SlipSpec};
+use crate::scene::{
+    Auto, BoundarySpec, KindSpec, MotionSpec, PressureTermsSpec, Scene, SlipSpec, WallDensitySpec,
+};
 use crate::solver::{Params, Particles, PressureTerms, Slip, Solver, SolverWall};
 use crate::wall::inside::InsideTest;
 use crate::wall::{DiscreteBoundary, TriMesh, WallKind};
@@ -259,7 +261,7 @@ impl Simulation {
                 PressureTermsSpec::Consistent => PressureTerms::Consistent,
                 PressureTermsSpec::Spec => PressureTerms::Spec,
             },
-            pressure_gradient_scale: (1.0 / lattice_gradient_moment(spacing, h)) as f32,
+            smooth_wall_density: sim.wall_density == WallDensitySpec::Smooth,
         };
         Ok(Simulation {
             solver: Solver::new(params, particles, solver_walls),
@@ -300,25 +302,6 @@ impl Simulation {
 pub fn lattice_density_sum(s: f64, h: f64) -> f64 {
     let kernel = crate::kernels::Poly6::new(h as f32);
     sum_over_lattice(s, h, |x| kernel.w_r2(x.length_squared() as f32) as f64) * s.powi(3)
-}
-
-/// Lattice moment of the spiky gradient, sum over a cubic lattice of spacing `s` of
-/// V |grad W|(r_ij) z_ij^2 / r_ij with V = s^3 / `lattice_density_sum` (each particle's volume
-/// at rest density): the factor by which the symmetric pressure term turns a linear pressure
-/// field's gradient into a force on the rest lattice. The continuum integral is 1; with h = 2
-/// spacings the lattice sum is 0.947, so a tank at rest would carry a 5.6 % steep pressure
-/// gradient. The solver divides by it.
-pub fn lattice_gradient_moment(s: f64, h: f64) -> f64 {
-    let kernel = crate::kernels::SpikyGrad::new(h as f32);
-    let moment = sum_over_lattice(s, h, |x| {
-        let r = x.length();
-        if r > 0.0 {
-            kernel.magnitude(r as f32) as f64 * x.z * x.z / r
-        } else {
-            0.0
-        }
-    });
-    moment * s.powi(3) / lattice_density_sum(s, h)
 }
 
 /// Sum of `term` over the points of a cubic lattice of spacing `s` (one of them at the origin)
@@ -488,52 +471,5 @@ fn make_emitter(e: &crate::scene::Emitter, r: f64) -> Emitter {
         end: e.end,
         disk,
         travelled: 0.0,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The moment is a lattice sum of the continuum integral of |grad W| r cos^2 over the ball,
-    /// which is 1 for any unit kernel (integrate by parts): with many spacings per h the
-    /// lattice sum approaches it.
-    #[test]
-    fn gradient_moment_tends_to_the_continuum_value() {
-        let m2 = lattice_gradient_moment(0.5, 1.0);
-        let m8 = lattice_gradient_moment(0.125, 1.0);
-        assert!((m2 - 1.0).abs() > 0.03, "h = 2 spacings: {m2}");
-        assert!((m8 - 1.0).abs() < 0.005, "h = 8 spacings: {m8}");
-    }
-
-    /// On the rest lattice, the calibrated symmetric pair term turns a linear pressure field
-    /// into exactly its acceleration -grad p / rho0.
-    #[test]
-    fn calibrated_pair_term_is_exact_for_a_linear_pressure() {
-        let (s, h, rho0) = (0.02f64, 0.04f64, 1000.0f64);
-        let mass = rho0 * s.powi(3) / lattice_density_sum(s, h);
-        let scale = 1.0 / lattice_gradient_moment(s, h);
-        let spiky = crate::kernels::SpikyGrad::new(h as f32);
-        let grad_p = DVec3::new(300.0, -2000.0, -9810.0);
-        let p = |x: DVec3| 5000.0 + grad_p.dot(x);
-        let mut acc = DVec3::ZERO;
-        for i in -2..=2 {
-            for j in -2..=2 {
-                for k in -2..=2 {
-                    let x_j = DVec3::new(i as f64, j as f64, k as f64) * s;
-                    let r = x_j.length();
-                    if r > 0.0 {
-                        // x_i = 0: -m (p_i/rho^2 + p_j/rho^2) grad_i W, grad_i W = |W'| x_j / r
-                        let g = spiky.magnitude(r as f32) as f64 / r;
-                        acc -= x_j * (mass * scale * (p(DVec3::ZERO) + p(x_j)) / rho0.powi(2) * g);
-                    }
-                }
-            }
-        }
-        let want = -grad_p / rho0;
-        assert!(
-            (acc - want).length() < 1e-4 * want.length(),
-            "{acc} vs {want}"
-        );
     }
 }

@@ -32,14 +32,15 @@ pub enum Slip {
 /// Which pair of pressure terms the solver uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PressureTerms {
-    /// Energy-consistent terms: the wall term -(p_i/rho_i^2) dF_rho/dd n is the gradient of the
+    /// Energy-consistent terms: the wall term -(p_i/rho_i^2) grad F_rho is the gradient of the
     /// internal energy that the wall weight F_rho adds, and the fluid pairs use the same
     /// symmetric form, -m (p_i/rho_i^2 + p_j/rho_j^2) grad W, with SPEC's spiky gradient
-    /// (scaled by `Params::pressure_gradient_scale`). The poly6 gradient would make the pair
-    /// term exactly the energy's gradient, but it vanishes as r -> 0: compressed pairs then
-    /// collapse onto each other (a settled tank of 2,560 particles had 2,296 pairs closer than
-    /// r and lost 10 % of its volume). The spiky gradient grows as r -> 0 and a closed box
-    /// still gains no energy.
+    /// divided by the pair's mean gradient moment (see the density pass), so that a linear
+    /// pressure field gives its exact gradient in any packing with a full neighbourhood. The
+    /// poly6 gradient would make the pair term exactly the energy's gradient, but it vanishes
+    /// as r -> 0: compressed pairs then collapse onto each other (a settled tank of 2,560
+    /// particles had 2,296 pairs closer than r and lost 10 % of its volume). The spiky
+    /// gradient grows as r -> 0 and a closed box still gains no energy.
     Consistent,
     /// SPEC sec. 2-3 as written: Müller's spiky-gradient pair force and the mirror wall force
     /// p_i F_p(alpha) n. Not the gradient of any energy: next to walls it pumps energy in (a
@@ -69,10 +70,9 @@ pub struct Params {
     /// Monaghan's artificial viscosity alpha (0 = off).
     pub artificial_viscosity: f32,
     pub pressure_terms: PressureTerms,
-    /// Factor on the spiky gradient of the consistent pair term: 1 / its lattice moment
-    /// (`setup::lattice_gradient_moment`), so that on the rest lattice the discrete gradient
-    /// of a linear pressure field is exact, as the mass calibration makes its density exact.
-    pub pressure_gradient_scale: f32,
+    /// Wall density blended over the voxel grid ([`crate::wall::DiscreteBoundary::smooth_weights`])
+    /// instead of SPEC's nearest-voxel plane alone.
+    pub smooth_wall_density: bool,
 }
 
 impl Params {
@@ -83,6 +83,13 @@ impl Params {
 }
 
 const TAIT_GAMMA: f32 = 7.0;
+
+/// Smallest gradient moment the pair term divides by. A full neighbourhood's moment is 0.947
+/// on the rest lattice and stayed within 0.87-1.12 in a settled tank; a free-surface particle's
+/// support is cut (0.69 on the lattice's top layer), and dividing by that amplifies the
+/// pressure force where the kernel sum has no support: the shipped hydrostatic tank then
+/// boiled to 1 m/s rms (floor 0.5) instead of sloshing at 0.13 m/s.
+const MIN_GRADIENT_MOMENT: f32 = 0.85;
 
 /// A wall as the solver sees it: its discrete boundary (body frame), slip condition and motion.
 pub struct SolverWall {
@@ -196,6 +203,12 @@ struct WallSamples {
     normal: Vec<Vec3A>,
     /// The plane fills a concave edge or corner ([`crate::wall::Voxel::fills`]).
     fills: Vec<bool>,
+    /// The wall's density weight and its gradient (world frame), continuous across plane
+    /// switches ([`crate::wall::DiscreteBoundary::smooth_weights`]); 0 out of reach.
+    density: Vec<f32>,
+    density_grad: Vec<Vec3A>,
+    /// The wall's share of the gradient moment, blended the same way.
+    moment: Vec<f32>,
     wall_velocity: Vec<Vec3A>,
 }
 
@@ -210,6 +223,8 @@ pub struct Solver {
     samples: Vec<WallSamples>,
     /// Each wall's pose at `time` (None: static), refreshed at the start of every step.
     poses: Vec<Option<WallPose>>,
+    /// Per particle: 1 / its gradient moment (see [`Self::compute_density_and_pressure`]).
+    gradient_correction: Vec<f32>,
     scratch_v3: Vec<Vec3A>,
     scratch_f: Vec<f32>,
     scratch_u: Vec<u32>,
@@ -244,6 +259,7 @@ impl Solver {
             walls,
             samples,
             poses,
+            gradient_correction: Vec::new(),
             scratch_v3: Vec::new(),
             scratch_f: Vec::new(),
             scratch_u: Vec::new(),
@@ -299,7 +315,8 @@ impl Solver {
 
     /// Nearest-voxel plane per particle and wall (eq. 15); shell planes are turned towards the
     /// particle's side. A moving wall is queried in its body frame and the plane's normal turned
-    /// back into the world; its velocity is taken at the particle's foot point.
+    /// back into the world; its velocity is taken at the particle's foot point. With
+    /// `smooth_wall_density`, also the wall weights blended over the voxel grid.
     fn query_walls(&mut self) {
         let n = self.particles.len();
         let h = self.params.h;
@@ -309,8 +326,13 @@ impl Solver {
             s.d.resize(n, f32::INFINITY);
             s.normal.resize(n, Vec3A::ZERO);
             s.fills.resize(n, false);
+            s.density.resize(n, 0.0);
+            s.density_grad.resize(n, Vec3A::ZERO);
+            s.moment.resize(n, 0.0);
             if wall.particles.is_some() {
                 s.d.fill(f32::INFINITY); // no plane: no analytic weight, no plane push
+                s.density.fill(0.0);
+                s.moment.fill(0.0);
                 s.wall_velocity.clear();
                 continue;
             }
@@ -321,7 +343,26 @@ impl Solver {
                     Some(w) => (w.d, w.normal, w.fills),
                     None => (f32::INFINITY, Vec3A::ZERO, false),
                 };
-            let Some(pose) = pose else {
+            if let Some(pose) = pose {
+                s.wall_velocity.resize(n, Vec3A::ZERO);
+                s.d.par_iter_mut()
+                    .zip(s.normal.par_iter_mut())
+                    .zip(s.fills.par_iter_mut())
+                    .zip(s.wall_velocity.par_iter_mut())
+                    .zip(pos.par_iter())
+                    .with_min_len(512)
+                    .for_each(|((((d, nrm), fills), vw), &p)| {
+                        let (db, nb, fb) = plane(pose.to_body(p));
+                        *fills = fb;
+                        (*d, *nrm) = (db, pose.rotate(nb));
+                        if db.is_finite() {
+                            // at the F_v-weighted centroid of the wall half-space: exact for
+                            // rigid motion (the foot point would under-count rotation)
+                            let depth = h * weights::viscosity_centroid_depth(db / h);
+                            *vw = pose.velocity_at(p - *nrm * depth);
+                        }
+                    });
+            } else {
                 s.wall_velocity.clear();
                 s.d.par_iter_mut()
                     .zip(s.normal.par_iter_mut())
@@ -329,25 +370,28 @@ impl Solver {
                     .zip(pos.par_iter())
                     .with_min_len(512)
                     .for_each(|(((d, nrm), fills), &p)| (*d, *nrm, *fills) = plane(p));
+            }
+            if !self.params.smooth_wall_density {
                 continue;
-            };
-            s.wall_velocity.resize(n, Vec3A::ZERO);
-            s.d.par_iter_mut()
-                .zip(s.normal.par_iter_mut())
-                .zip(s.fills.par_iter_mut())
-                .zip(s.wall_velocity.par_iter_mut())
+            }
+            let rho0 = self.params.rho0;
+            // the blended wall weights of the particles within reach, in the body frame
+            s.density
+                .par_iter_mut()
+                .zip(s.density_grad.par_iter_mut())
+                .zip(s.moment.par_iter_mut())
+                .zip(s.d.par_iter())
                 .zip(pos.par_iter())
                 .with_min_len(512)
-                .for_each(|((((d, nrm), fills), vw), &p)| {
-                    let (db, nb, fb) = plane(pose.to_body(p));
-                    *fills = fb;
-                    (*d, *nrm) = (db, pose.rotate(nb));
-                    if db.is_finite() {
-                        // at the F_v-weighted centroid of the wall half-space: exact for
-                        // rigid motion (the foot point would under-count rotation)
-                        let depth = h * weights::viscosity_centroid_depth(db / h);
-                        *vw = pose.velocity_at(p - *nrm * depth);
-                    }
+                .for_each(|((((rho, grad), moment), d), &p)| {
+                    let body = pose.map_or(p, |pose| pose.to_body(p));
+                    let blend = d
+                        .is_finite()
+                        .then(|| wall.boundary.smooth_weights(body, h, rho0))
+                        .flatten()
+                        .unwrap_or_default();
+                    (*rho, *moment) = (blend.density, blend.moment);
+                    *grad = pose.map_or(blend.density_grad, |pose| pose.rotate(blend.density_grad));
                 });
         }
     }
@@ -355,30 +399,52 @@ impl Solver {
     fn compute_density_and_pressure(&mut self) {
         let (k, prm) = (&self.kernels, &self.params);
         let (mass, rho0, h, b) = (prm.mass, prm.rho0, prm.h, prm.tait_b());
+        let smooth = prm.smooth_wall_density;
         let pos = &self.particles.pos;
         let grid = &self.grid;
         let samples = &self.samples;
         let walls = &self.walls;
         let poses = &self.poses;
+        self.gradient_correction.resize(pos.len(), 1.0);
         self.particles
             .rho
             .par_iter_mut()
             .zip(self.particles.pressure.par_iter_mut())
+            .zip(self.gradient_correction.par_iter_mut())
             .enumerate()
             .with_min_len(256)
-            .for_each_init(Neighbourhood::default, |nb, (i, (rho, p))| {
+            .for_each_init(Neighbourhood::default, |nb, (i, ((rho, p), corr))| {
                 let xi = pos[i];
                 nb.gather(grid, pos, i);
+                // The isotropic gradient moment: sum_j V_j |grad W| r / 3 with V_j = m / rho_i,
+                // plus the walls' share. It is the factor by which the pair term turns a linear
+                // pressure field into a force: 1 in the continuum, 0.947 on the rest lattice,
+                // less in a looser packing. The pair term divides by it (down to
+                // [`MIN_GRADIENT_MOMENT`]).
                 let mut r = mass * nb.sum(xi, |r2| k.poly6.w_r2(r2));
+                // a second pass: fused into the first, the loops no longer vectorize
+                let fluid_moment = nb.sum(xi, |r2| k.spiky.moment_r2(r2));
+                let mut wall_moment = 0.0;
                 for ws in samples {
-                    r += weights::density(ws.d[i] / h, rho0); // eq. 8-10
+                    if smooth {
+                        r += ws.density[i];
+                        wall_moment += ws.moment[i];
+                    } else {
+                        let alpha = ws.d[i] / h;
+                        r += weights::density(alpha, rho0); // eq. 8-10
+                        wall_moment += weights::gradient_moment(alpha);
+                    }
                 }
                 for (wall, pose) in walls.iter().zip(poses) {
                     if let Some(pw) = &wall.particles {
                         // boundary particles stay in the body frame, like the voxels
-                        r += pw.density(pose.map_or(xi, |p| p.to_body(xi)), k, rho0);
+                        let x_body = pose.map_or(xi, |p| p.to_body(xi));
+                        r += pw.density(x_body, k, rho0);
+                        wall_moment += pw.gradient_moment(x_body, k);
                     }
                 }
+                let moment = mass / r * fluid_moment + wall_moment;
+                *corr = 1.0 / moment.max(MIN_GRADIENT_MOMENT);
                 *rho = r;
                 // Tait equation, negative pressure clamped (no tensile instability).
                 *p = (b * ((r / rho0).powi(7) - 1.0)).max(0.0);
@@ -388,13 +454,14 @@ impl Solver {
     fn compute_accelerations(&mut self) {
         let (k, prm) = (&self.kernels, &self.params);
         let (mass, mu, h, g, rho0) = (prm.mass, prm.mu, prm.h, prm.gravity, prm.rho0);
+        let smooth = prm.smooth_wall_density;
         let (consistent, av, c) = (
             prm.pressure_terms == PressureTerms::Consistent,
             prm.artificial_viscosity,
             prm.sound_speed,
         );
         let h2 = h * h;
-        let grad_mass = mass * prm.pressure_gradient_scale;
+        let corr = &self.gradient_correction;
         let Particles {
             pos,
             vel,
@@ -413,6 +480,7 @@ impl Solver {
             .with_min_len(256)
             .for_each_init(Neighbourhood::default, |nb, (i, acc)| {
                 let (xi, vi, pi, rho_i) = (pos[i], vel[i], pr[i], rho[i]);
+                let half_corr_i = 0.5 * corr[i];
                 let pi_over_rho2 = pi / (rho_i * rho_i);
                 // accumulated as accelerations
                 let mut a = Vec3A::ZERO;
@@ -428,6 +496,7 @@ impl Solver {
                     let vj = j.map(|j| vel[j]);
                     let rho_j = Vec4::from_array(j.map(|j| rho[j]));
                     let p_j = Vec4::from_array(j.map(|j| pr[j]));
+                    let corr_j = Vec4::from_array(j.map(|j| corr[j]));
                     let dx = Vec4::splat(xi.x) - Vec4::from_array(slot.map(|s| nb.x()[s]));
                     let dy = Vec4::splat(xi.y) - Vec4::from_array(slot.map(|s| nb.y()[s]));
                     let dz = Vec4::splat(xi.z) - Vec4::from_array(slot.map(|s| nb.z()[s]));
@@ -439,9 +508,11 @@ impl Solver {
                     // one division per term family (divisions dominate the lane arithmetic)
                     let inv_rho_j = Vec4::ONE / rho_j;
                     let pressure = if consistent {
-                        // -m (p_i/rho_i^2 + p_j/rho_j^2) grad W_spiky, lattice-calibrated
+                        // -m (p_i/rho_i^2 + p_j/rho_j^2) grad W_spiky, corrected by the pair's
+                        // mean inverse moment (symmetric: momentum is conserved)
                         let pj = p_j * inv_rho_j * inv_rho_j;
-                        grad_mass * (pi_over_rho2 + pj) * k.spiky.magnitude_x4(r) / r
+                        let c_ij = half_corr_i + 0.5 * corr_j;
+                        mass * c_ij * (pi_over_rho2 + pj) * k.spiky.magnitude_x4(r) / r
                     } else {
                         // eq. 6: -sum m (p_i + p_j) / (2 rho_j) grad W_spiky, divided by rho_i
                         let w = (0.5 * mass / rho_i) * (pi + p_j) * inv_rho_j;
@@ -484,12 +555,13 @@ impl Solver {
                         continue;
                     }
                     let (alpha, n) = (d / h, ws.normal[i]);
-                    let push = if consistent {
-                        -pi_over_rho2 * weights::density_slope(alpha, rho0) / h
+                    a += if consistent && smooth {
+                        ws.density_grad[i] * -pi_over_rho2
+                    } else if consistent {
+                        n * (-pi_over_rho2 * weights::density_slope(alpha, rho0) / h)
                     } else {
-                        pi * weights::pressure(alpha, h) / rho_i
+                        n * (pi * weights::pressure(alpha, h) / rho_i)
                     };
-                    a += n * push;
                     // v_wall - v_i (v_wall = 0 for a static wall)
                     let rel = ws.wall_velocity.get(i).map_or(-vi, |&vw| vw - vi);
                     let rel = match wall.slip {
@@ -685,5 +757,78 @@ fn remove_velocity_into(v: &mut Vec3A, n: Vec3A, v_wall: Vec3A) {
     let vn = (*v - v_wall).dot(n);
     if vn < 0.0 {
         *v -= n * vn;
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// Parameters for unit tests: water with SPEC's h = 4r, no gravity.
+    pub(crate) fn params(h: f32) -> Params {
+        Params {
+            radius: 0.25 * h,
+            h,
+            mass: 1.0,
+            rho0: 1000.0,
+            mu: 0.01,
+            sound_speed: 20.0,
+            gravity: Vec3A::ZERO,
+            cfl: 0.4,
+            fixed_dt: None,
+            wall_gap: 0.25 * h,
+            artificial_viscosity: 0.02,
+            pressure_terms: PressureTerms::Consistent,
+            smooth_wall_density: true,
+        }
+    }
+
+    /// Pressure acceleration of the centre particle of a cubic lattice of spacing `s` (7^3
+    /// particles, mass rho0 (2r)^3 / `lattice_density_sum`) carrying a linear pressure field,
+    /// and that particle's density.
+    fn centre_acceleration(s: f32, grad_p: Vec3A) -> (Vec3A, f32) {
+        let h = 0.04;
+        let mut prm = params(h);
+        let s0 = 0.5 * h;
+        prm.mass = (1000.0 * (s0 as f64).powi(3)
+            / crate::setup::lattice_density_sum(s0 as f64, h as f64)) as f32;
+        (prm.mu, prm.artificial_viscosity) = (0.0, 0.0);
+        let mut particles = Particles::default();
+        for i in -3..=3 {
+            for j in -3..=3 {
+                for k in -3..=3 {
+                    let x = Vec3A::new(i as f32, j as f32, k as f32) * s;
+                    particles.push(x, Vec3A::ZERO, 1000.0);
+                }
+            }
+        }
+        let mut solver = Solver::new(prm, particles, Vec::new());
+        solver.sort_particles();
+        solver.query_walls();
+        solver.compute_density_and_pressure();
+        let p = &mut solver.particles;
+        for (pr, x) in p.pressure.iter_mut().zip(&p.pos) {
+            *pr = 5000.0 + grad_p.dot(*x);
+        }
+        solver.compute_accelerations();
+        let p = &solver.particles;
+        let centre = p.pos.iter().position(|x| x.length() < 1e-6).unwrap();
+        (p.acc[centre], p.rho[centre])
+    }
+
+    /// The symmetric pair term, divided by the particle's gradient moment, turns a linear
+    /// pressure field into exactly -grad p / rho on the rest lattice (where SPEC's spiky
+    /// gradient alone falls 5.3 % short) and on a lattice compressed or stretched by 3 %.
+    #[test]
+    fn pair_term_gives_the_exact_gradient_of_a_linear_pressure() {
+        let grad_p = Vec3A::new(300.0, -2000.0, -9810.0);
+        for s in [0.02, 0.0194, 0.0206] {
+            let (acc, rho) = centre_acceleration(s, grad_p);
+            let want = -grad_p / rho;
+            assert!(
+                (acc - want).length() < 1e-4 * want.length(),
+                "spacing {s}: {acc} vs {want}"
+            );
+        }
     }
 }

@@ -96,7 +96,7 @@ fn hydrostatic_tank_has_rest_density_next_to_walls() {
 /// gradient) let pairs collapse, and the guard once merged particles at concave corners. A
 /// pair closer than r (half the lattice spacing) has lost half its spacing.
 #[test]
-#[ignore = "fails: at k = 0.5 one pair per floor corner sits 2e-6-2e-5 m apart at zero pressure (the corner's one-plane wall density is 58 % short of the exact one); with k = 0.75 the nearest pair is 1.11 r; see README, the hydrostatic tank"]
+#[ignore = "fails: one pair per floor corner sits 1e-5 m apart at zero pressure (one plane at a room corner gives 0.22 rho0 of the exact 0.526, and blending the corner's planes does not add the missing wall); see README, the hydrostatic tank"]
 fn hydrostatic_tank_has_no_collapsed_pairs() {
     let (sim, _) = settled_tank(0.0);
     let p = &sim.solver.particles.pos;
@@ -140,7 +140,8 @@ fn bulk_pressure_fit(sim: &Simulation, surface: f32, offset: f32) -> (f64, f64) 
 
 /// Over the settled window (10 snapshots 0.05 s apart after `settled_tank`): the bulk
 /// pressure fitted linearly in height, averaged (WCSPH pressure is noisy from one step to the
-/// next), as (dp/dz, p at the floor / rho0 g H), and the largest rms speed / sqrt(g H).
+/// next), as (dp/dz, p at the floor / rho0 g H), and the largest rms speed / sqrt(g H), with
+/// H the water's depth at rest density.
 /// Measured once and shared by the tests that judge it.
 fn settled_window() -> (f64, f64, f64) {
     static WINDOW: std::sync::OnceLock<(f64, f64, f64)> = std::sync::OnceLock::new();
@@ -169,24 +170,28 @@ fn measure_settled_window(offset: f32) -> (f64, f64, f64) {
             ms.sqrt()
         );
     }
-    let want = rho0 * g * surface as f64;
-    let vref = (g * surface as f64).sqrt();
+    // H: the depth of the tank's water at rest density, its mass over rho0 and the floor area;
+    // rho0 g H is then the column's weight per floor area, which the floor must carry
     let prm = &sim.solver.params;
-    let weight = sim.solver.particles.len() as f64 * prm.mass as f64 * g / (W as f64).powi(2);
+    let depth = sim.solver.particles.len() as f64 * prm.mass as f64 / (rho0 * (W as f64).powi(2));
+    let want = rho0 * g * depth;
+    let vref = (g * depth).sqrt();
     println!(
-        "mean bulk fit: dp/dz = {slope:.0} Pa/m (-rho0 g = {:.0}), p(0) = {floor:.0} Pa = {:.3} rho0 g H = {:.3} of the weight per floor area ({weight:.0} Pa); largest rms speed {rms:.4} m/s = {:.4} sqrt(g H)",
+        "mean bulk fit: dp/dz = {slope:.0} Pa/m (-rho0 g = {:.0}), p(0) = {floor:.0} Pa = {:.3} rho0 g H (H = {depth:.4} m, the water's depth at rho0) = {:.3} rho0 g H_s (H_s the settled surface, {surface:.4} m, {:+.1} % off H); largest rms speed {rms:.4} m/s = {:.4} sqrt(g H)",
         -rho0 * g,
         floor / want,
-        floor / weight,
+        floor / (rho0 * g * surface as f64),
+        100.0 * (surface as f64 / depth - 1.0),
         rms / vref
     );
     (slope, floor / want, rms / vref)
 }
 
 /// The column carries rho0 g H at the bottom: the bulk pressure, fitted linearly in height and
-/// extrapolated to the floor, within 5 %.
+/// extrapolated to the floor, within 5 %. H is the depth of the water at rest density (its
+/// weight per floor area is rho0 g H, whatever its packing), not the surface the settled
+/// particles show: WCSPH's clamped free surface crowds its top layer, which sits 2.6 % lower.
 #[test]
-#[ignore = "fails: p(0) = 1.081 rho0 g H (1.053 of the column's weight per floor area): the settled packing is no longer the lattice the kernels are calibrated on; see README, the hydrostatic tank"]
 fn hydrostatic_tank_has_hydrostatic_bottom_pressure() {
     let (_, floor, _) = settled_window();
     assert!(
@@ -205,7 +210,6 @@ fn hydrostatic_tank_comes_to_rest() {
 /// The same tank shifted by half a voxel, so that its walls pass through voxel centres: no
 /// alignment of mesh and voxel grid is special for a user's scene.
 #[test]
-#[ignore = "fails: rms speed up to 5.1 % of sqrt(g H) (0.071 m/s): the lattice next to every edge now sits where the nearest voxel switches from the edge plane to a face plane; see README, the hydrostatic tank"]
 fn hydrostatic_tank_off_the_voxel_grid_comes_to_rest() {
     let (_, _, rms) = measure_settled_window(0.5 * 2.0 * R);
     assert!(rms < 0.01, "residual rms speed {rms} sqrt(g H)");
