@@ -19,7 +19,7 @@ use crate::grid::{permute, NeighbourGrid, Neighbourhood, ReachMap};
 use crate::kernels::Kernels;
 use crate::motion::{Motion, WallPose};
 use crate::particle_wall::ParticleWall;
-use crate::wall::{weights, DiscreteBoundary};
+use crate::wall::{weights, DiscreteBoundary, SmoothWeights};
 
 /// Slip condition of a wall's viscosity term (SPEC sec. 3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -193,23 +193,39 @@ impl PhaseTimes {
     }
 }
 
-/// Per wall, per particle: the plane seen this step (d = INFINITY when out of reach).
-/// For two-sided shell planes `d >= 0` and `normal` already point to the particle's side.
-/// `normal` is in the world frame; `wall_velocity` (the F_v-weighted mean over the wall's
-/// half-space, see [`weights::viscosity_centroid_depth`]) is filled for moving walls only.
+/// Per wall, per particle: the plane seen this step ([`PlaneSample`]); `wall_velocity` (the
+/// F_v-weighted mean over the wall's half-space, see [`weights::viscosity_centroid_depth`]) is
+/// filled for moving walls only.
 #[derive(Default)]
 struct WallSamples {
-    d: Vec<f32>,
-    normal: Vec<Vec3A>,
-    /// The plane fills a concave edge or corner ([`crate::wall::Voxel::fills`]).
-    fills: Vec<bool>,
-    /// The wall's density weight and its gradient (world frame), continuous across plane
-    /// switches ([`crate::wall::DiscreteBoundary::smooth_weights`]); 0 out of reach.
-    density: Vec<f32>,
-    density_grad: Vec<Vec3A>,
-    /// The wall's share of the gradient moment, blended the same way.
-    moment: Vec<f32>,
+    planes: Vec<PlaneSample>,
     wall_velocity: Vec<Vec3A>,
+}
+
+/// What one particle sees of one wall. `d = INFINITY` when out of reach. For two-sided shell
+/// planes `d >= 0` and `normal` already point to the particle's side; `normal` and
+/// `density_grad` are in the world frame.
+#[derive(Clone, Copy, Debug)]
+struct PlaneSample {
+    d: f32,
+    normal: Vec3A,
+    /// The plane fills a concave edge or corner ([`crate::wall::Voxel::fills`]).
+    fills: bool,
+    /// The wall weights blended over the voxel grid when `smooth_wall_density` is on
+    /// ([`crate::wall::DiscreteBoundary::smooth_weights`]): density, its gradient and the
+    /// wall's share of the gradient moment; 0 out of reach.
+    smooth: SmoothWeights,
+}
+
+impl Default for PlaneSample {
+    fn default() -> Self {
+        PlaneSample {
+            d: f32::INFINITY,
+            normal: Vec3A::ZERO,
+            fills: false,
+            smooth: SmoothWeights::default(),
+        }
+    }
 }
 
 pub struct Solver {
@@ -319,79 +335,67 @@ impl Solver {
     /// `smooth_wall_density`, also the wall weights blended over the voxel grid.
     fn query_walls(&mut self) {
         let n = self.particles.len();
-        let h = self.params.h;
+        let (h, rho0, smooth) = (
+            self.params.h,
+            self.params.rho0,
+            self.params.smooth_wall_density,
+        );
         let pos = &self.particles.pos;
         let walls = self.walls.iter().zip(&self.wall_reach);
         for (((wall, reach), s), pose) in walls.zip(self.samples.iter_mut()).zip(&self.poses) {
-            s.d.resize(n, f32::INFINITY);
-            s.normal.resize(n, Vec3A::ZERO);
-            s.fills.resize(n, false);
-            s.density.resize(n, 0.0);
-            s.density_grad.resize(n, Vec3A::ZERO);
-            s.moment.resize(n, 0.0);
+            s.planes.resize(n, PlaneSample::default());
             if wall.particles.is_some() {
-                s.d.fill(f32::INFINITY); // no plane: no analytic weight, no plane push
-                s.density.fill(0.0);
-                s.moment.fill(0.0);
+                // no plane: no analytic weight, no plane push
+                s.planes.fill(PlaneSample::default());
                 s.wall_velocity.clear();
                 continue;
             }
             // p in the body frame; most particles are out of every voxel's reach
-            let plane =
-                |p: Vec3A| match reach.may_reach(p).then(|| wall.boundary.query(p)).flatten() {
-                    Some(w) if w.two_sided && w.d < 0.0 => (-w.d, -w.normal, false),
-                    Some(w) => (w.d, w.normal, w.fills),
-                    None => (f32::INFINITY, Vec3A::ZERO, false),
+            let sample = |p: Vec3A| {
+                let Some(w) = reach.may_reach(p).then(|| wall.boundary.query(p)).flatten() else {
+                    return PlaneSample::default();
                 };
-            if let Some(pose) = pose {
-                s.wall_velocity.resize(n, Vec3A::ZERO);
-                s.d.par_iter_mut()
-                    .zip(s.normal.par_iter_mut())
-                    .zip(s.fills.par_iter_mut())
-                    .zip(s.wall_velocity.par_iter_mut())
-                    .zip(pos.par_iter())
-                    .with_min_len(512)
-                    .for_each(|((((d, nrm), fills), vw), &p)| {
-                        let (db, nb, fb) = plane(pose.to_body(p));
-                        *fills = fb;
-                        (*d, *nrm) = (db, pose.rotate(nb));
-                        if db.is_finite() {
-                            // at the F_v-weighted centroid of the wall half-space: exact for
-                            // rigid motion (the foot point would under-count rotation)
-                            let depth = h * weights::viscosity_centroid_depth(db / h);
-                            *vw = pose.velocity_at(p - *nrm * depth);
-                        }
-                    });
-            } else {
+                let (d, normal, fills) = if w.two_sided && w.d < 0.0 {
+                    (-w.d, -w.normal, false)
+                } else {
+                    (w.d, w.normal, w.fills)
+                };
+                let smooth = smooth
+                    .then(|| wall.boundary.smooth_weights(p, h, rho0))
+                    .flatten()
+                    .unwrap_or_default();
+                PlaneSample {
+                    d,
+                    normal,
+                    fills,
+                    smooth,
+                }
+            };
+            let Some(pose) = pose else {
                 s.wall_velocity.clear();
-                s.d.par_iter_mut()
-                    .zip(s.normal.par_iter_mut())
-                    .zip(s.fills.par_iter_mut())
+                s.planes
+                    .par_iter_mut()
                     .zip(pos.par_iter())
                     .with_min_len(512)
-                    .for_each(|(((d, nrm), fills), &p)| (*d, *nrm, *fills) = plane(p));
-            }
-            if !self.params.smooth_wall_density {
+                    .for_each(|(plane, &p)| *plane = sample(p));
                 continue;
-            }
-            let rho0 = self.params.rho0;
-            // the blended wall weights of the particles within reach, in the body frame
-            s.density
+            };
+            s.wall_velocity.resize(n, Vec3A::ZERO);
+            s.planes
                 .par_iter_mut()
-                .zip(s.density_grad.par_iter_mut())
-                .zip(s.moment.par_iter_mut())
-                .zip(s.d.par_iter())
+                .zip(s.wall_velocity.par_iter_mut())
                 .zip(pos.par_iter())
                 .with_min_len(512)
-                .for_each(|((((rho, grad), moment), d), &p)| {
-                    let body = pose.map_or(p, |pose| pose.to_body(p));
-                    let blend = d
-                        .is_finite()
-                        .then(|| wall.boundary.smooth_weights(body, h, rho0))
-                        .flatten()
-                        .unwrap_or_default();
-                    (*rho, *moment) = (blend.density, blend.moment);
-                    *grad = pose.map_or(blend.density_grad, |pose| pose.rotate(blend.density_grad));
+                .for_each(|((plane, vw), &p)| {
+                    *plane = sample(pose.to_body(p));
+                    plane.normal = pose.rotate(plane.normal);
+                    plane.smooth.density_grad = pose.rotate(plane.smooth.density_grad);
+                    if plane.d.is_finite() {
+                        // at the F_v-weighted centroid of the wall half-space: exact for
+                        // rigid motion (the foot point would under-count rotation)
+                        let depth = h * weights::viscosity_centroid_depth(plane.d / h);
+                        *vw = pose.velocity_at(p - plane.normal * depth);
+                    }
                 });
         }
     }
@@ -427,10 +431,10 @@ impl Solver {
                 let mut wall_moment = 0.0;
                 for ws in samples {
                     if smooth {
-                        r += ws.density[i];
-                        wall_moment += ws.moment[i];
+                        r += ws.planes[i].smooth.density;
+                        wall_moment += ws.planes[i].smooth.moment;
                     } else {
-                        let alpha = ws.d[i] / h;
+                        let alpha = ws.planes[i].d / h;
                         r += weights::density(alpha, rho0); // eq. 8-10
                         wall_moment += weights::gradient_moment(alpha);
                     }
@@ -550,13 +554,14 @@ impl Solver {
                             }
                         };
                     }
-                    let d = ws.d[i];
+                    let plane = &ws.planes[i];
+                    let d = plane.d;
                     if d >= h {
                         continue;
                     }
-                    let (alpha, n) = (d / h, ws.normal[i]);
+                    let (alpha, n) = (d / h, plane.normal);
                     a += if consistent && smooth {
-                        ws.density_grad[i] * -pi_over_rho2
+                        plane.smooth.density_grad * -pi_over_rho2
                     } else if consistent {
                         n * (-pi_over_rho2 * weights::density_slope(alpha, rho0) / h)
                     } else {
@@ -670,10 +675,11 @@ impl Solver {
                         remove_velocity_into(v, world_normal(n), v_wall);
                     };
                     let hits_before = hits;
-                    let d_old = ws.d[i];
+                    let plane = &ws.planes[i];
+                    let d_old = plane.d;
                     if d_old.is_finite() {
                         let n =
-                            frame.map_or(ws.normal[i], |(before, _)| before.unrotate(ws.normal[i]));
+                            frame.map_or(plane.normal, |(before, _)| before.unrotate(plane.normal));
                         let d = d_old + (end - start).dot(n);
                         let mut pushes = 0; // directions pushed so far
                                             // (a hair of slack so particles resting at the gap are not re-pushed)
@@ -681,7 +687,7 @@ impl Solver {
                                             // faces: a lattice sits 0.71 r from it at a 90 deg edge (k = 0.5), so
                                             // holding the gap from it would pin the edge column off its place. The
                                             // mesh check below keeps the gap from each face there instead.
-                        if d < gap * 0.999 && !ws.fills[i] {
+                        if d < gap * 0.999 && !plane.fills {
                             end += n * (gap - d);
                             stop(v, n, end);
                             hits.0 += 1;
