@@ -85,7 +85,7 @@ impl Params {
 const TAIT_GAMMA: f32 = 7.0;
 
 /// Smallest gradient moment the pair term divides by. A full neighbourhood's moment is 0.947
-/// on the rest lattice and stayed within 0.87-1.12 in a settled tank; a free-surface particle's
+/// on the rest lattice and stayed within 0.88-1.12 in a settled tank; a free-surface particle's
 /// support is cut (0.69 on the lattice's top layer), and dividing by that amplifies the
 /// pressure force where the kernel sum has no support: the shipped hydrostatic tank then
 /// boiled to 1 m/s rms (floor 0.5) instead of sloshing at 0.13 m/s.
