@@ -517,6 +517,21 @@ mod tests {
         assert_eq!(s.simulation.gravity, [0.0, 0.0, -9.81]);
         assert_eq!(s.fluid.density, 1000.0);
         assert_eq!(s.output.dir, PathBuf::from("out"));
+        assert_eq!(s.simulation.wall_density, WallDensitySpec::Smooth);
+    }
+
+    #[test]
+    fn wall_density_choice_is_read_and_a_bad_one_named() {
+        let s = Scene::from_toml(&format!(
+            "{MINIMAL}[simulation]\nwall_density = \"nearest\"\n"
+        ))
+        .unwrap();
+        assert_eq!(s.simulation.wall_density, WallDensitySpec::Nearest);
+        let e = Scene::from_toml(&format!(
+            "{MINIMAL}[simulation]\nwall_density = \"blend\"\n"
+        ))
+        .unwrap_err();
+        assert!(e.contains("blend") && e.contains("line 5"), "{e}");
     }
 
     #[test]
