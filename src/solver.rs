@@ -19,7 +19,7 @@ use crate::grid::{permute, NeighbourGrid, Neighbourhood, ReachMap};
 use crate::kernels::Kernels;
 use crate::motion::{Motion, WallPose};
 use crate::particle_wall::ParticleWall;
-use crate::wall::{weights, DiscreteBoundary, SmoothWeights};
+use crate::wall::{weights, DiscreteBoundary, WallWeights};
 
 /// Slip condition of a wall's viscosity term (SPEC sec. 3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -87,8 +87,9 @@ const TAIT_GAMMA: f32 = 7.0;
 /// Smallest gradient moment the pair term divides by. A full neighbourhood's moment is 0.947
 /// on the rest lattice and stayed within 0.88-1.12 in a settled tank; a free-surface particle's
 /// support is cut (0.69 on the lattice's top layer), and dividing by that amplifies the
-/// pressure force where the kernel sum has no support: the shipped hydrostatic tank then
-/// boiled to 1 m/s rms (floor 0.5) instead of sloshing at 0.13 m/s.
+/// pressure force where the kernel sum has no support: with a floor of 0.5 the shipped
+/// hydrostatic tank boiled to 1 m/s rms; with this one it sloshes at 0.15-0.17 m/s over
+/// 1.25-2 s (0.12-0.14 with the constant lattice factor).
 const MIN_GRADIENT_MOMENT: f32 = 0.85;
 
 /// A wall as the solver sees it: its discrete boundary (body frame), slip condition and motion.
@@ -211,10 +212,10 @@ struct PlaneSample {
     normal: Vec3A,
     /// The plane fills a concave edge or corner ([`crate::wall::Voxel::fills`]).
     fills: bool,
-    /// The wall weights blended over the voxel grid when `smooth_wall_density` is on
-    /// ([`crate::wall::DiscreteBoundary::smooth_weights`]): density, its gradient and the
-    /// wall's share of the gradient moment; 0 out of reach.
-    smooth: SmoothWeights,
+    /// Density weight, its gradient and the wall's share of the gradient moment: the nearest
+    /// plane's, or blended over the voxel grid with `smooth_wall_density`
+    /// ([`crate::wall::DiscreteBoundary::smooth_weights`]); 0 out of reach.
+    weights: WallWeights,
 }
 
 impl Default for PlaneSample {
@@ -223,7 +224,7 @@ impl Default for PlaneSample {
             d: f32::INFINITY,
             normal: Vec3A::ZERO,
             fills: false,
-            smooth: SmoothWeights::default(),
+            weights: WallWeights::default(),
         }
     }
 }
@@ -360,15 +361,15 @@ impl Solver {
                 } else {
                     (w.d, w.normal, w.fills)
                 };
-                let smooth = smooth
+                let weights = smooth
                     .then(|| wall.boundary.smooth_weights(p, h, rho0))
                     .flatten()
-                    .unwrap_or_default();
+                    .unwrap_or_else(|| WallWeights::of_plane(d, normal, h, rho0)); // eq. 8-10
                 PlaneSample {
                     d,
                     normal,
                     fills,
-                    smooth,
+                    weights,
                 }
             };
             let Some(pose) = pose else {
@@ -389,7 +390,7 @@ impl Solver {
                 .for_each(|((plane, vw), &p)| {
                     *plane = sample(pose.to_body(p));
                     plane.normal = pose.rotate(plane.normal);
-                    plane.smooth.density_grad = pose.rotate(plane.smooth.density_grad);
+                    plane.weights.density_grad = pose.rotate(plane.weights.density_grad);
                     if plane.d.is_finite() {
                         // at the F_v-weighted centroid of the wall half-space: exact for
                         // rigid motion (the foot point would under-count rotation)
@@ -402,8 +403,9 @@ impl Solver {
 
     fn compute_density_and_pressure(&mut self) {
         let (k, prm) = (&self.kernels, &self.params);
-        let (mass, rho0, h, b) = (prm.mass, prm.rho0, prm.h, prm.tait_b());
-        let smooth = prm.smooth_wall_density;
+        let (mass, rho0, b) = (prm.mass, prm.rho0, prm.tait_b());
+        // only the consistent pair term is corrected by the moment
+        let corrected = prm.pressure_terms == PressureTerms::Consistent;
         let pos = &self.particles.pos;
         let grid = &self.grid;
         let samples = &self.samples;
@@ -427,17 +429,15 @@ impl Solver {
                 // [`MIN_GRADIENT_MOMENT`]).
                 let mut r = mass * nb.sum(xi, |r2| k.poly6.w_r2(r2));
                 // a second pass: fused into the first, the loops no longer vectorize
-                let fluid_moment = nb.sum(xi, |r2| k.spiky.moment_r2(r2));
+                let fluid_moment = if corrected {
+                    nb.sum(xi, |r2| k.spiky.moment_r2(r2))
+                } else {
+                    0.0
+                };
                 let mut wall_moment = 0.0;
                 for ws in samples {
-                    if smooth {
-                        r += ws.planes[i].smooth.density;
-                        wall_moment += ws.planes[i].smooth.moment;
-                    } else {
-                        let alpha = ws.planes[i].d / h;
-                        r += weights::density(alpha, rho0); // eq. 8-10
-                        wall_moment += weights::gradient_moment(alpha);
-                    }
+                    r += ws.planes[i].weights.density;
+                    wall_moment += ws.planes[i].weights.moment;
                 }
                 for (wall, pose) in walls.iter().zip(poses) {
                     if let Some(pw) = &wall.particles {
@@ -457,8 +457,7 @@ impl Solver {
 
     fn compute_accelerations(&mut self) {
         let (k, prm) = (&self.kernels, &self.params);
-        let (mass, mu, h, g, rho0) = (prm.mass, prm.mu, prm.h, prm.gravity, prm.rho0);
-        let smooth = prm.smooth_wall_density;
+        let (mass, mu, h, g) = (prm.mass, prm.mu, prm.h, prm.gravity);
         let (consistent, av, c) = (
             prm.pressure_terms == PressureTerms::Consistent,
             prm.artificial_viscosity,
@@ -560,10 +559,8 @@ impl Solver {
                         continue;
                     }
                     let (alpha, n) = (d / h, plane.normal);
-                    a += if consistent && smooth {
-                        plane.smooth.density_grad * -pi_over_rho2
-                    } else if consistent {
-                        n * (-pi_over_rho2 * weights::density_slope(alpha, rho0) / h)
+                    a += if consistent {
+                        plane.weights.density_grad * -pi_over_rho2
                     } else {
                         n * (pi * weights::pressure(alpha, h) / rho_i)
                     };

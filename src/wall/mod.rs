@@ -18,7 +18,7 @@ pub use mesh::{MeshError, TriMesh};
 pub use query::DiscreteBoundary;
 
 pub use planes::DEFAULT_K;
-pub use query::{NearestVoxel, SmoothWeights};
+pub use query::{NearestVoxel, WallWeights};
 pub use voxelizer::{Feature, Voxel};
 
 use glam::Vec3A;

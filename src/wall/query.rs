@@ -32,9 +32,10 @@ pub struct DiscreteBoundary {
     voxel_bounds: (DVec3, DVec3),
 }
 
-/// Wall weights blended over the voxel grid ([`DiscreteBoundary::smooth_weights`]).
+/// The wall weights a particle's density pass and pressure force need: one plane's
+/// ([`WallWeights::of_plane`]) or a blend of several ([`DiscreteBoundary::smooth_weights`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct SmoothWeights {
+pub struct WallWeights {
     /// Wall density weight F_rho (kg/m^3).
     pub density: f32,
     /// Its gradient with respect to the particle's position.
@@ -43,11 +44,11 @@ pub struct SmoothWeights {
     pub moment: f32,
 }
 
-impl SmoothWeights {
+impl WallWeights {
     /// One plane's weights at signed distance `d` along its normal `n`: SPEC's sec. 3 values.
-    fn of_plane(d: f32, n: Vec3A, h: f32, rho0: f32) -> SmoothWeights {
+    pub fn of_plane(d: f32, n: Vec3A, h: f32, rho0: f32) -> WallWeights {
         let alpha = d / h;
-        SmoothWeights {
+        WallWeights {
             density: weights::density(alpha, rho0),
             density_grad: n * (weights::density_slope(alpha, rho0) / h),
             moment: weights::gradient_moment(alpha),
@@ -184,7 +185,7 @@ impl DiscreteBoundary {
     /// (at edges and vertices) the nearest-voxel rule jumps, by 0.087 rho0 at a 90 degree
     /// valley, while this ramps over one voxel. `None` when no centre around `p` has a voxel
     /// within reach.
-    pub fn smooth_weights(&self, p: Vec3A, h: f32, rho0: f32) -> Option<SmoothWeights> {
+    pub fn smooth_weights(&self, p: Vec3A, h: f32, rho0: f32) -> Option<WallWeights> {
         let a = self.grid.cell_size as f32;
         let u = p / a - 0.5;
         let base = u.floor();
@@ -201,7 +202,7 @@ impl DiscreteBoundary {
         };
         if let Some(j) = self.candidates.uniform_plane(base.as_ivec3()) {
             let (d, n) = seen(j);
-            return Some(SmoothWeights::of_plane(d, n, h, rho0));
+            return Some(WallWeights::of_plane(d, n, h, rho0));
         }
         // distinct planes seen from p (d, n) with their summed trilinear weight and its
         // gradient (several centres often share a plane: evaluated once)
@@ -235,9 +236,9 @@ impl DiscreteBoundary {
             }
         }
         (count > 0).then(|| {
-            let mut blend = SmoothWeights::default();
+            let mut blend = WallWeights::default();
             for &(d, n, weight, dweight) in &planes[..count] {
-                let one = SmoothWeights::of_plane(d, n, h, rho0);
+                let one = WallWeights::of_plane(d, n, h, rho0);
                 blend.density += weight * one.density;
                 blend.density_grad += one.density_grad * weight + dweight * one.density;
                 blend.moment += weight * one.moment;
