@@ -190,7 +190,7 @@ fn measure_settled_window(offset: f32) -> (f64, f64, f64) {
 /// The column carries rho0 g H at the bottom: the bulk pressure, fitted linearly in height and
 /// extrapolated to the floor, within 5 %. H is the depth of the water at rest density (its
 /// weight per floor area is rho0 g H, whatever its packing), not the surface the settled
-/// particles show: WCSPH's clamped free surface crowds its top layer, which sits 2.6 % lower.
+/// particles show: WCSPH's clamped free surface crowds its top layer, which sits 2.7 % lower.
 #[test]
 fn hydrostatic_tank_has_hydrostatic_bottom_pressure() {
     let (_, floor, _) = settled_window();
