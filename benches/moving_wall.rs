@@ -11,7 +11,7 @@
 use std::path::Path;
 
 use polywall::scene::{Auto, Scene};
-use polywall::setup::Simulation;
+use polywall::world::Simulation;
 
 fn main() {
     divan::main();

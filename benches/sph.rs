@@ -4,8 +4,8 @@
 
 use divan::{black_box, Bencher};
 use glam::{DVec3, Vec3A, Vec4};
-use polywall::grid::{permute, NeighbourGrid, Neighbourhood};
-use polywall::kernels::Kernels;
+use polywall::sph::kernels::Kernels;
+use polywall::sph::neighbours::{permute, NeighbourGrid, Neighbourhood};
 use polywall::wall::inside::InsideTest;
 use polywall::wall::{DiscreteBoundary, TriMesh, WallKind};
 

@@ -1,5 +1,5 @@
 //! `polywall bench`: the dam break of the SPlisHSPlasH reference runs
-//! (`shared/peers/splishsplash/make_scenes.py`), timed after warm-up steps.
+//! (the peer scripts' `make_scenes.py`), timed after warm-up steps.
 //!
 //! The peer's tank is 4 x 3 x 1.5 m with y up; here z is up, so the tank is 4 m long (x),
 //! 1.5 m deep (y) and 3 m high (z). The fluid is a cube of 1.2 m whose lattice starts 2r from
@@ -12,10 +12,9 @@ use std::time::Instant;
 use anyhow::{ensure, Result};
 use serde::Serialize;
 
-use crate::run::PhaseSeconds;
 use crate::scene::Scene;
-use crate::setup::Simulation;
-use crate::solver::PhaseTimes;
+use crate::sph::timings::PhaseTimes;
+use crate::world::Simulation;
 
 /// Edge of the fluid cube (m).
 const FLUID_EDGE: f64 = 1.2;
@@ -51,7 +50,7 @@ pub struct BenchReport {
     /// time at one thread; 10 ms resolution over the whole window).
     pub cpu_seconds_per_step: f64,
     /// Mean seconds per step in each solver phase (timed steps only).
-    pub seconds_per_step_by_phase: PhaseSeconds,
+    pub seconds_per_step_by_phase: PhaseTimes,
     /// Peak resident set (VmHWM) of the process, set-up included.
     pub peak_rss_bytes: u64,
     pub peak_rss_bytes_per_particle: f64,
@@ -108,17 +107,6 @@ fn cpu_seconds() -> f64 {
     ticks.iter().sum::<f64>() / 100.0
 }
 
-fn per_step(t: PhaseTimes, steps: usize) -> PhaseSeconds {
-    let s = steps as f64;
-    PhaseSeconds {
-        neighbour_search: t.neighbour_search / s,
-        wall_query: t.wall_query / s,
-        density: t.density / s,
-        forces: t.forces / s,
-        integration: t.integration / s,
-    }
-}
-
 pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
     ensure!(opts.particles > 0, "--particles must be at least 1");
     ensure!(opts.steps > 0, "--steps must be at least 1");
@@ -158,7 +146,7 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
         seconds_per_step: median,
         mean_seconds_per_step: mean,
         cpu_seconds_per_step: cpu_per_step,
-        seconds_per_step_by_phase: per_step(sim.solver.timings, opts.steps),
+        seconds_per_step_by_phase: sim.solver.timings.per_step(opts.steps),
         peak_rss_bytes: peak,
         peak_rss_bytes_per_particle: peak as f64 / particles.max(1) as f64,
         rss_bytes_per_particle: resident as f64 / particles.max(1) as f64,

@@ -1,23 +1,26 @@
-//! polywall: SPH fluid simulation with reconstructed polygon walls (see SPEC.md).
+//! polywall: SPH fluid simulation with reconstructed polygon walls (docs/method.md).
 //!
-//! Where things are: `kernels` (Müller 2003 kernels), `grid` (neighbour search), `solver`
-//! (WCSPH step and no-penetration guard), `motion` (rigid wall motion: pose and wall velocity),
-//! `particle_wall` (the boundary-particle baseline), `wall` (meshes, topology, voxelizer, plane
-//! reconstruction, wall weights, query), `scene` (scene files), `setup` (scene -> solver),
-//! `run` (time loop, frames, summary), `io` (PLY frames), `wall_export` (wall meshes and
-//! per-frame wall transforms, `walls.json`), `render` (PNG pictures, plots), `experiment`
-//! (the wall-model comparisons), `bench` (the dam-break benchmark).
+//! Where things are:
+//! - `sph`: the SPH core (kernels, neighbour search, particles, resolution, parameters,
+//!   equation of state, time-step limits, phase timings);
+//! - `pressure`: the pressure solvers behind one trait (`wcsph`);
+//! - `boundary`: the walls as the solver sees them: the `Wall` type, the boundary-model trait
+//!   with the reconstructed polygon wall and the particle wall (Akinci 2012), the guard;
+//! - `wall`: wall geometry (meshes, topology, voxelizer, planes, discrete boundary, weights);
+//! - `solver`: one step as named, timed stages; `motion`: rigid wall motion;
+//! - `scene` (scene files) and `world` (scene -> simulation, emitters);
+//! - `run` (time loop and progress), `output` (frames, walls, summary);
+//! - `render` (PNG pictures, plots), `experiment` (wall-model comparisons), `bench`.
 pub mod bench;
+pub mod boundary;
 pub mod experiment;
-pub mod grid;
-pub mod io;
-pub mod kernels;
 pub mod motion;
-pub mod particle_wall;
+pub mod output;
+pub mod pressure;
 pub mod render;
 pub mod run;
 pub mod scene;
-pub mod setup;
 pub mod solver;
+pub mod sph;
 pub mod wall;
-pub mod wall_export;
+pub mod world;

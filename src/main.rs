@@ -1,6 +1,6 @@
 //! The `polywall` command line.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
@@ -11,7 +11,7 @@ use polywall::experiment::{run_experiment, Experiment};
 use polywall::render::{render_run, FrameSelection, View};
 use polywall::run::{run, RunOptions};
 use polywall::scene::Scene;
-use polywall::setup::Simulation;
+use polywall::world::Simulation;
 
 #[derive(Parser)]
 #[command(
@@ -110,48 +110,7 @@ fn real_main() -> Result<()> {
             duration,
             threads,
             quiet,
-        } => {
-            let scene = Scene::load(&scene)?;
-            if let Some(d) = duration {
-                anyhow::ensure!(
-                    d.is_finite() && d >= 0.0,
-                    "--duration must be a number >= 0, got {d}"
-                );
-            }
-            init_threads(threads.unwrap_or(scene.simulation.threads))?;
-            let out_dir = out.unwrap_or_else(|| scene.resolve(&scene.output.dir));
-            let mut sim = Simulation::from_scene(&scene)?;
-            let opts = RunOptions {
-                out_dir: out_dir.clone(),
-                duration: duration.unwrap_or(scene.simulation.duration),
-                frame_rate: scene.simulation.frame_rate,
-                progress: !quiet,
-            };
-            if !quiet {
-                eprintln!(
-                    "{} particles ({} dropped inside or against walls), h = {} m, c = {:.1} m/s, {} wall(s), {} thread(s)",
-                    sim.solver.particles.len(),
-                    sim.dropped_at_start,
-                    sim.solver.params.h,
-                    sim.solver.params.sound_speed,
-                    sim.walls.len(),
-                    rayon::current_num_threads()
-                );
-            }
-            let summary = run(&mut sim, &opts)?;
-            println!(
-                "{} steps, {:.3} s simulated in {:.1} s ({:.3e} particle-steps/s); max density error {:.2} %, mean {:.3} %; {} particles inside walls; output in {}",
-                summary.steps,
-                summary.simulated_time,
-                summary.wall_seconds,
-                summary.particle_steps_per_second,
-                100.0 * summary.max_density_error,
-                100.0 * summary.mean_density_error,
-                summary.particles_inside_walls,
-                out_dir.display()
-            );
-            Ok(())
-        }
+        } => run_scene(&scene, out, duration, threads, quiet),
         Command::Bench {
             particles,
             steps,
@@ -201,6 +160,56 @@ fn real_main() -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// `polywall run`: loads, checks and simulates a scene, with a line before and after.
+fn run_scene(
+    scene: &Path,
+    out: Option<PathBuf>,
+    duration: Option<f64>,
+    threads: Option<usize>,
+    quiet: bool,
+) -> Result<()> {
+    let scene = Scene::load(scene)?;
+    if let Some(d) = duration {
+        anyhow::ensure!(
+            d.is_finite() && d >= 0.0,
+            "--duration must be a number >= 0, got {d}"
+        );
+    }
+    init_threads(threads.unwrap_or(scene.simulation.threads))?;
+    let out_dir = out.unwrap_or_else(|| scene.resolve(&scene.output.dir));
+    let mut sim = Simulation::from_scene(&scene)?;
+    let opts = RunOptions {
+        out_dir: out_dir.clone(),
+        duration: duration.unwrap_or(scene.simulation.duration),
+        frame_rate: scene.simulation.frame_rate,
+        progress: !quiet,
+    };
+    if !quiet {
+        eprintln!(
+            "{} particles ({} dropped inside or against walls), h = {} m, c = {:.1} m/s, {} wall(s), {} thread(s)",
+            sim.solver.particles.len(),
+            sim.dropped_at_start,
+            sim.solver.params.h,
+            sim.solver.params.sound_speed,
+            sim.solver.walls.len(),
+            rayon::current_num_threads()
+        );
+    }
+    let summary = run(&mut sim, &opts)?;
+    println!(
+        "{} steps, {:.3} s simulated in {:.1} s ({:.3e} particle-steps/s); max density error {:.2} %, mean {:.3} %; {} particles inside walls; output in {}",
+        summary.steps,
+        summary.simulated_time,
+        summary.wall_seconds,
+        summary.particle_steps_per_second,
+        100.0 * summary.max_density_error,
+        100.0 * summary.mean_density_error,
+        summary.particles_inside_walls,
+        out_dir.display()
+    );
+    Ok(())
 }
 
 fn init_threads(threads: usize) -> Result<()> {

@@ -8,12 +8,11 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
-use serde::Serialize;
 
-use crate::io::write_frame;
-use crate::setup::Simulation;
-use crate::solver::PhaseTimes;
-use crate::wall_export::WallsJson;
+use crate::output::frames::write_frame;
+use crate::output::summary::{FrameStats, Summary};
+use crate::output::walls::WallsJson;
+use crate::world::Simulation;
 
 pub struct RunOptions {
     pub out_dir: PathBuf,
@@ -23,126 +22,45 @@ pub struct RunOptions {
     pub progress: bool,
 }
 
-#[derive(Clone, Debug, Serialize)]
-pub struct PhaseSeconds {
-    pub neighbour_search: f64,
-    pub wall_query: f64,
-    pub density: f64,
-    pub forces: f64,
-    pub integration: f64,
+/// Everything written per frame: the PLY frame, the walls' poses and the frame statistics.
+struct FrameOutput {
+    frames_dir: PathBuf,
+    walls_json: WallsJson,
+    stats: FrameStats,
 }
 
-impl From<PhaseTimes> for PhaseSeconds {
-    fn from(t: PhaseTimes) -> Self {
-        Self {
-            neighbour_search: t.neighbour_search,
-            wall_query: t.wall_query,
-            density: t.density,
-            forces: t.forces,
-            integration: t.integration,
-        }
+impl FrameOutput {
+    fn new(sim: &Simulation, out_dir: &Path) -> Result<FrameOutput> {
+        let frames_dir = out_dir.join("frames");
+        std::fs::create_dir_all(&frames_dir)
+            .with_context(|| format!("cannot create {}", frames_dir.display()))?;
+        Ok(FrameOutput {
+            frames_dir,
+            walls_json: WallsJson::export_meshes(out_dir, &sim.solver.walls)?,
+            stats: FrameStats::default(),
+        })
     }
-}
 
-#[derive(Clone, Debug, Serialize)]
-pub struct WallSummary {
-    pub label: String,
-    pub kind: String,
-    pub voxels: usize,
-}
-
-/// `summary.json`. Density errors are compression errors, (rho / rho0 - 1) where positive, over
-/// the particles of every written frame: free-surface particles legitimately have rho < rho0
-/// in weakly compressible SPH, so only compression measures the pressure solver's error.
-#[derive(Clone, Debug, Serialize)]
-pub struct Summary {
-    pub particles: usize,
-    pub steps: u64,
-    pub simulated_time: f64,
-    pub wall_seconds: f64,
-    pub particle_steps_per_second: f64,
-    pub max_density_error: f64,
-    pub mean_density_error: f64,
-    /// Largest number of particles found inside a solid or container wall in any frame, by the
-    /// winding number of the original mesh (along a ray, `wall::inside`).
-    pub particles_inside_walls: usize,
-    pub frames: usize,
-    pub particles_dropped_at_start: usize,
-    pub particles_removed_outside_domain: usize,
-    /// Pushes back to `wall_gap` (from the local plane or from the mesh itself).
-    pub guard_plane_corrections: u64,
-    /// Motions stopped by the exact segment test against the mesh.
-    pub guard_crossing_corrections: u64,
-    pub speed_of_sound: f64,
-    pub seconds_per_phase: PhaseSeconds,
-    pub walls: Vec<WallSummary>,
-}
-
-/// Statistics gathered at each frame.
-#[derive(Default)]
-struct FrameStats {
-    frames: usize,
-    sum_mean_error: f64,
-    max_error: f64,
-    max_inside: usize,
-}
-
-impl FrameStats {
-    fn record(&mut self, sim: &Simulation) {
-        let rho0 = sim.solver.params.rho0 as f64;
-        let rho = sim.solver.densities();
-        if !rho.is_empty() {
-            let (sum, max) = rho
-                .par_iter()
-                .map(|&r| (r as f64 / rho0 - 1.0).max(0.0))
-                .fold(|| (0.0, 0.0f64), |a, e| (a.0 + e, a.1.max(e)))
-                .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1.max(b.1)));
-            self.sum_mean_error += sum / rho.len() as f64;
-            self.max_error = self.max_error.max(max);
-        }
-        self.max_inside = self.max_inside.max(count_inside_walls(sim));
-        self.frames += 1;
+    fn write(&mut self, sim: &Simulation, frame: usize) -> Result<()> {
+        let time = sim.solver.time;
+        let path = self.frames_dir.join(format!("frame_{frame:05}.ply"));
+        write_frame(&path, &sim.solver.particles, time)?;
+        self.walls_json.record(frame, time, &sim.solver.walls);
+        self.stats.record(sim);
+        Ok(())
     }
-}
-
-/// Particles inside any solid or container wall, by the independent inside test of the
-/// original mesh (`wall::inside`).
-pub fn count_inside_walls(sim: &Simulation) -> usize {
-    let inside: Vec<_> = sim
-        .walls
-        .iter()
-        .map(|w| w.contains_at(sim.solver.time))
-        .collect();
-    sim.solver
-        .particles
-        .pos
-        .par_iter()
-        .filter(|&&p| inside.iter().any(|contains| contains(p)))
-        .count()
-}
-
-fn frame_path(dir: &Path, frame: usize) -> PathBuf {
-    dir.join(format!("frame_{frame:05}.ply"))
 }
 
 pub fn run(sim: &mut Simulation, opts: &RunOptions) -> Result<Summary> {
-    let frames_dir = opts.out_dir.join("frames");
-    std::fs::create_dir_all(&frames_dir)
-        .with_context(|| format!("cannot create {}", frames_dir.display()))?;
     let start = Instant::now();
-    let mut stats = FrameStats::default();
+    let mut output = FrameOutput::new(sim, &opts.out_dir)?;
     let mut particle_steps = 0u64;
-    let mut frame = 0;
-    let mut walls_json = WallsJson::export_meshes(&opts.out_dir, &sim.walls)?;
-    write_frame(&frame_path(&frames_dir, frame), &sim.solver.particles, 0.0)?;
-    walls_json.record(frame, 0.0, &sim.walls);
-    stats.record(sim);
-
+    output.write(sim, 0)?;
     let progress = Progress::new(opts.progress, opts.duration);
     let frame_dt = 1.0 / opts.frame_rate;
     let n_frames = (opts.duration * opts.frame_rate - 1e-9).ceil().max(0.0) as usize;
-    for next in 1..=n_frames {
-        let t_frame = (next as f64 * frame_dt).min(opts.duration);
+    for frame in 1..=n_frames {
+        let t_frame = (frame as f64 * frame_dt).min(opts.duration);
         while sim.solver.time < t_frame - 1e-9 {
             let n = sim.solver.particles.len() as u64;
             let max_dt = (t_frame - sim.solver.time) as f32;
@@ -150,56 +68,22 @@ pub fn run(sim: &mut Simulation, opts: &RunOptions) -> Result<Summary> {
             particle_steps += n;
             if let Err(e) = check_finite(sim) {
                 // the frames written so far stay placeable
-                walls_json.write(&opts.out_dir)?;
+                output.walls_json.write(&opts.out_dir)?;
                 return Err(e);
             }
         }
-        frame = next;
-        write_frame(
-            &frame_path(&frames_dir, frame),
-            &sim.solver.particles,
-            sim.solver.time,
-        )?;
-        walls_json.record(frame, sim.solver.time, &sim.walls);
-        stats.record(sim);
-        progress.update(
-            sim.solver.time,
-            sim.solver.steps,
-            start.elapsed().as_secs_f64(),
-        );
+        output.write(sim, frame)?;
+        let elapsed = start.elapsed().as_secs_f64();
+        progress.update(sim.solver.time, sim.solver.steps, elapsed);
     }
     progress.finish();
-    walls_json.write(&opts.out_dir)?;
-
-    let wall_seconds = start.elapsed().as_secs_f64();
-    let solver = &sim.solver;
-    let summary = Summary {
-        particles: solver.particles.len(),
-        steps: solver.steps,
-        simulated_time: solver.time,
-        wall_seconds,
-        particle_steps_per_second: particle_steps as f64 / wall_seconds.max(1e-9),
-        max_density_error: stats.max_error,
-        mean_density_error: stats.sum_mean_error / stats.frames.max(1) as f64,
-        particles_inside_walls: stats.max_inside,
-        frames: stats.frames,
-        particles_dropped_at_start: sim.dropped_at_start,
-        particles_removed_outside_domain: sim.removed_outside,
-        guard_plane_corrections: solver.guard_plane_hits,
-        guard_crossing_corrections: solver.guard_crossing_hits,
-        speed_of_sound: solver.params.sound_speed as f64,
-        seconds_per_phase: solver.timings.into(),
-        walls: sim
-            .walls
-            .iter()
-            .zip(&solver.walls)
-            .map(|(info, w)| WallSummary {
-                label: info.label.clone(),
-                kind: format!("{:?}", info.kind).to_lowercase(),
-                voxels: w.boundary.voxel_count(),
-            })
-            .collect(),
-    };
+    output.walls_json.write(&opts.out_dir)?;
+    let summary = Summary::new(
+        sim,
+        &output.stats,
+        start.elapsed().as_secs_f64(),
+        particle_steps,
+    );
     let path = opts.out_dir.join("summary.json");
     std::fs::write(&path, serde_json::to_string_pretty(&summary)? + "\n")
         .with_context(|| format!("cannot write {}", path.display()))?;

@@ -7,6 +7,9 @@ use std::path::{Path, PathBuf};
 use serde::de::{self, Deserializer, Visitor};
 use serde::Deserialize;
 
+use crate::boundary::{BoundaryMethod, Slip};
+use crate::sph::params::{PressureTerms, WallDensity};
+
 /// A number, or the string "auto" (the default) meaning "derive it from the scene".
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub enum Auto {
@@ -46,7 +49,7 @@ impl<'de> Deserialize<'de> for Auto {
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct Simulation {
+pub struct SimulationSpec {
     pub particle_radius: f64,
     pub duration: f64,
     pub frame_rate: f64,
@@ -58,21 +61,13 @@ pub struct Simulation {
     pub wall_gap: Auto,
     /// How a particle samples the walls' density: blended over the voxel grid, or SPEC's
     /// nearest voxel's plane alone.
-    pub wall_density: WallDensitySpec,
+    pub wall_density: WallDensity,
     /// Particles leaving this box are removed; auto = everything in the scene, grown by half
     /// its size on every side.
     pub domain: Option<BoxSpec>,
 }
 
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum WallDensitySpec {
-    #[default]
-    Smooth,
-    Nearest,
-}
-
-impl Default for Simulation {
+impl Default for SimulationSpec {
     fn default() -> Self {
         Self {
             particle_radius: 0.0025,
@@ -83,7 +78,7 @@ impl Default for Simulation {
             cfl: 0.4,
             threads: 0,
             wall_gap: Auto::Auto,
-            wall_density: WallDensitySpec::Smooth,
+            wall_density: WallDensity::Smooth,
             domain: None,
         }
     }
@@ -91,32 +86,24 @@ impl Default for Simulation {
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct Fluid {
+pub struct FluidSpec {
     pub density: f64,
     pub viscosity: f64,
     pub speed_of_sound: Auto,
     /// Monaghan's artificial viscosity alpha; damps particle-scale noise of weakly
     /// compressible SPH.
     pub artificial_viscosity: f64,
-    pub pressure_terms: PressureTermsSpec,
+    pub pressure_terms: PressureTerms,
 }
 
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum PressureTermsSpec {
-    #[default]
-    Consistent,
-    Spec,
-}
-
-impl Default for Fluid {
+impl Default for FluidSpec {
     fn default() -> Self {
         Self {
             density: 1000.0,
             viscosity: 0.01,
             speed_of_sound: Auto::Auto,
             artificial_viscosity: 0.02,
-            pressure_terms: PressureTermsSpec::Consistent,
+            pressure_terms: PressureTerms::Consistent,
         }
     }
 }
@@ -130,7 +117,7 @@ pub struct BoxSpec {
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct FluidBlock {
+pub struct FluidBlockSpec {
     pub min: [f64; 3],
     pub max: [f64; 3],
     #[serde(default)]
@@ -139,7 +126,7 @@ pub struct FluidBlock {
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Emitter {
+pub struct EmitterSpec {
     pub position: [f64; 3],
     pub direction: [f64; 3],
     pub radius: f64,
@@ -164,23 +151,6 @@ pub enum KindSpec {
     Shell,
 }
 
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum BoundarySpec {
-    #[default]
-    Reconstructed,
-    Particles,
-}
-
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
-pub enum SlipSpec {
-    #[default]
-    #[serde(rename = "no-slip")]
-    NoSlip,
-    #[serde(rename = "free-slip")]
-    FreeSlip,
-}
-
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WallSpec {
@@ -190,9 +160,9 @@ pub struct WallSpec {
     #[serde(default)]
     pub kind: KindSpec,
     #[serde(default)]
-    pub boundary: BoundarySpec,
+    pub boundary: BoundaryMethod,
     #[serde(default)]
-    pub slip: SlipSpec,
+    pub slip: Slip,
     #[serde(default)]
     pub translate: [f64; 3],
     #[serde(default)]
@@ -247,11 +217,11 @@ fn half() -> f64 {
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct Output {
+pub struct OutputSpec {
     pub dir: PathBuf,
 }
 
-impl Default for Output {
+impl Default for OutputSpec {
     fn default() -> Self {
         Self { dir: "out".into() }
     }
@@ -261,17 +231,17 @@ impl Default for Output {
 #[serde(deny_unknown_fields)]
 pub struct Scene {
     #[serde(default)]
-    pub simulation: Simulation,
+    pub simulation: SimulationSpec,
     #[serde(default)]
-    pub fluid: Fluid,
+    pub fluid: FluidSpec,
     #[serde(default)]
-    pub fluid_block: Vec<FluidBlock>,
+    pub fluid_block: Vec<FluidBlockSpec>,
     #[serde(default)]
-    pub emitter: Vec<Emitter>,
+    pub emitter: Vec<EmitterSpec>,
     #[serde(default)]
     pub wall: Vec<WallSpec>,
     #[serde(default)]
-    pub output: Output,
+    pub output: OutputSpec,
     /// Directory of the scene file: mesh paths and `output.dir` are relative to it.
     #[serde(skip)]
     pub base_dir: PathBuf,
@@ -367,48 +337,13 @@ impl Scene {
             finite3(&format!("{key}.velocity"), b.velocity)?;
         }
         for (i, e) in self.emitter.iter().enumerate() {
-            let key = format!("emitter[{i}]");
-            finite3(&format!("{key}.position"), e.position)?;
-            finite3(&format!("{key}.direction"), e.direction)?;
-            if e.direction.iter().all(|&x| x == 0.0) {
-                return Err(format!("{key}.direction must not be zero"));
-            }
-            positive(&format!("{key}.radius"), e.radius)?;
-            positive(&format!("{key}.speed"), e.speed)?;
-            non_negative(&format!("{key}.start"), e.start)?;
-            if e.end.is_nan() || e.end < e.start {
-                return Err(format!("{key}.end must be >= start, got {}", e.end));
-            }
+            check_emitter(&format!("emitter[{i}]"), e)?;
         }
         if self.fluid_block.is_empty() && self.emitter.is_empty() {
             return Err("the scene has no fluid: add a [[fluid_block]] or an [[emitter]]".into());
         }
         for (i, w) in self.wall.iter().enumerate() {
-            let key = format!("wall[{i}]");
-            match (&w.mesh, &w.box_) {
-                (Some(_), Some(_)) => {
-                    return Err(format!("{key}: give either mesh or box, not both"))
-                }
-                (None, None) => {
-                    return Err(format!(
-                        "{key}: needs a mesh = \"file\" or a box = {{ min, max }}"
-                    ))
-                }
-                (None, Some(b)) => check_box(&format!("{key}.box"), b)?,
-                (Some(_), None) => {}
-            }
-            finite3(&format!("{key}.translate"), w.translate)?;
-            finite3(&format!("{key}.rotate_deg"), w.rotate_deg)?;
-            positive(&format!("{key}.scale"), w.scale)?;
-            if let Auto::Value(a) = w.voxel_size {
-                positive(&format!("{key}.voxel_size"), a)?;
-            }
-            if !(w.k > 0.0 && w.k < 1.0) {
-                return Err(format!("{key}.k must be in (0, 1), got {}", w.k));
-            }
-            if let Some(m) = &w.motion {
-                check_motion(&format!("{key}.motion"), m)?;
-            }
+            check_wall(&format!("wall[{i}]"), w)?;
         }
         Ok(())
     }
@@ -445,6 +380,47 @@ fn finite3(key: &str, v: [f64; 3]) -> Result<(), String> {
     } else {
         Err(format!("{key} must be finite, got {v:?}"))
     }
+}
+
+fn check_emitter(key: &str, e: &EmitterSpec) -> Result<(), String> {
+    finite3(&format!("{key}.position"), e.position)?;
+    finite3(&format!("{key}.direction"), e.direction)?;
+    if e.direction.iter().all(|&x| x == 0.0) {
+        return Err(format!("{key}.direction must not be zero"));
+    }
+    positive(&format!("{key}.radius"), e.radius)?;
+    positive(&format!("{key}.speed"), e.speed)?;
+    non_negative(&format!("{key}.start"), e.start)?;
+    if e.end.is_nan() || e.end < e.start {
+        return Err(format!("{key}.end must be >= start, got {}", e.end));
+    }
+    Ok(())
+}
+
+fn check_wall(key: &str, w: &WallSpec) -> Result<(), String> {
+    match (&w.mesh, &w.box_) {
+        (Some(_), Some(_)) => return Err(format!("{key}: give either mesh or box, not both")),
+        (None, None) => {
+            return Err(format!(
+                "{key}: needs a mesh = \"file\" or a box = {{ min, max }}"
+            ))
+        }
+        (None, Some(b)) => check_box(&format!("{key}.box"), b)?,
+        (Some(_), None) => {}
+    }
+    finite3(&format!("{key}.translate"), w.translate)?;
+    finite3(&format!("{key}.rotate_deg"), w.rotate_deg)?;
+    positive(&format!("{key}.scale"), w.scale)?;
+    if let Auto::Value(a) = w.voxel_size {
+        positive(&format!("{key}.voxel_size"), a)?;
+    }
+    if !(w.k > 0.0 && w.k < 1.0) {
+        return Err(format!("{key}.k must be in (0, 1), got {}", w.k));
+    }
+    if let Some(m) = &w.motion {
+        check_motion(&format!("{key}.motion"), m)?;
+    }
+    Ok(())
 }
 
 fn check_motion(key: &str, m: &MotionSpec) -> Result<(), String> {
@@ -517,7 +493,7 @@ mod tests {
         assert_eq!(s.simulation.gravity, [0.0, 0.0, -9.81]);
         assert_eq!(s.fluid.density, 1000.0);
         assert_eq!(s.output.dir, PathBuf::from("out"));
-        assert_eq!(s.simulation.wall_density, WallDensitySpec::Smooth);
+        assert_eq!(s.simulation.wall_density, WallDensity::Smooth);
     }
 
     #[test]
@@ -526,7 +502,7 @@ mod tests {
             "{MINIMAL}[simulation]\nwall_density = \"nearest\"\n"
         ))
         .unwrap();
-        assert_eq!(s.simulation.wall_density, WallDensitySpec::Nearest);
+        assert_eq!(s.simulation.wall_density, WallDensity::Nearest);
         let e = Scene::from_toml(&format!(
             "{MINIMAL}[simulation]\nwall_density = \"blend\"\n"
         ))

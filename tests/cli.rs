@@ -48,7 +48,8 @@ fn runs_a_scene_and_writes_frames_and_summary() {
     // frames at t = 0, 0.025, 0.05
     for f in 0..3 {
         let frame =
-            polywall::io::read_frame(&dir.join(format!("out/frames/frame_{f:05}.ply"))).unwrap();
+            polywall::output::frames::read_frame(&dir.join(format!("out/frames/frame_{f:05}.ply")))
+                .unwrap();
         assert_eq!(frame.particles.len(), 125);
     }
     assert!(!dir.join("out/frames/frame_00003.ply").exists());

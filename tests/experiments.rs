@@ -4,8 +4,9 @@
 
 use std::path::PathBuf;
 
-use polywall::experiment::{hydrostatic, inclined_plane, mountain, WallModel};
-use polywall::scene::SlipSpec;
+use polywall::boundary::BoundaryMethod;
+use polywall::boundary::Slip;
+use polywall::experiment::{hydrostatic, inclined_plane, mountain};
 
 fn temp_dir(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("polywall_exp_{name}_{}", std::process::id()))
@@ -19,9 +20,9 @@ fn reconstructed_slope_acceleration_is_g_sin_theta() {
     let ramp = inclined_plane::Ramp {
         theta_deg: 20.0,
         phi_deg: 17.0,
-        slip: SlipSpec::FreeSlip,
+        slip: Slip::FreeSlip,
     };
-    for model in WallModel::BOTH {
+    for model in BoundaryMethod::BOTH {
         let dir = temp_dir(&format!("slope_{}", model.name()));
         let r = inclined_plane::measure(ramp, model, 0.0025, &dir).unwrap();
         std::fs::remove_dir_all(&dir).ok();
@@ -40,7 +41,7 @@ fn reconstructed_slope_acceleration_is_g_sin_theta() {
         );
         assert_eq!(r.inside_walls, 0, "{}", model.name());
         assert!(r.window.1 - r.window.0 > 0.1, "fit window {:?}", r.window);
-        if model == WallModel::Reconstructed {
+        if model == BoundaryMethod::Reconstructed {
             assert!(
                 r.relative_error().abs() < 0.03,
                 "slope acceleration {} vs {}",
@@ -54,7 +55,7 @@ fn reconstructed_slope_acceleration_is_g_sin_theta() {
 /// Both wall models hold the settled tank within 1 % of rho0 at every distance from the wall.
 #[test]
 fn hydrostatic_density_profile_is_at_rest_density() {
-    for model in WallModel::BOTH {
+    for model in BoundaryMethod::BOTH {
         let dir = temp_dir(&format!("tank_{}", model.name()));
         let p = hydrostatic::measure(model, 2.0, &dir).unwrap();
         std::fs::remove_dir_all(&dir).ok();
@@ -76,7 +77,7 @@ fn hydrostatic_density_profile_is_at_rest_density() {
 /// No particle of either model ends inside a wall.
 #[test]
 fn mountain_drop_runs_off_and_splits_symmetrically() {
-    for model in WallModel::BOTH {
+    for model in BoundaryMethod::BOTH {
         let dir = temp_dir(&format!("mountain_{}", model.name()));
         let r = mountain::measure(model, 0.003, 0.9, &dir).unwrap();
         std::fs::remove_dir_all(&dir).ok();
@@ -91,7 +92,7 @@ fn mountain_drop_runs_off_and_splits_symmetrically() {
             r.guard_crossings
         );
         assert_eq!(r.inside_walls, 0, "{}", model.name());
-        if model == WallModel::Reconstructed {
+        if model == BoundaryMethod::Reconstructed {
             assert!(r.on_slopes[1].0 < 0.01, "stalled: {:?}", r.on_slopes);
             assert!(r.left_roof > 0.9, "{}", r.left_roof);
             for k in 0..4 {

@@ -5,7 +5,7 @@ mod common;
 
 use common::simulation;
 use glam::Vec3A;
-use polywall::setup::Simulation;
+use polywall::world::Simulation;
 
 const R: f32 = 0.01;
 const W: f32 = 0.32;
@@ -267,7 +267,10 @@ fn closed_full_box_without_gravity_gains_no_energy() {
         };
         sim.step(1.0);
         // Tait: u(rho) = B (rho^6 / (6 rho0^7) + 1 / rho) - B (1/(6 rho0) + 1/rho0), for rho > rho0
-        let (b, rho0) = (prm.tait_b() as f64, prm.rho0 as f64);
+        let (b, rho0) = (
+            polywall::sph::eos::tait_stiffness(prm.rho0, prm.sound_speed) as f64,
+            prm.rho0 as f64,
+        );
         let u = |rho: f64| {
             b * (rho.powi(6) / (6.0 * rho0.powi(7)) + 1.0 / rho) - b * 7.0 / (6.0 * rho0)
         };

@@ -7,7 +7,7 @@ mod common;
 
 use common::{examples_dir, simulation};
 use glam::Vec3A;
-use polywall::setup::Simulation;
+use polywall::world::Simulation;
 
 const G: f32 = 9.81;
 
@@ -43,7 +43,12 @@ fn relative_speeds(sim: &Simulation, frame_velocity: Vec3A) -> (f32, f32) {
 /// moved to its pose (`mesh_at`, from the scene's motion in f64; not the discrete boundary).
 fn particles_inside_moved_walls(sim: &Simulation) -> usize {
     let t = sim.solver.time;
-    let moved: Vec<_> = sim.walls.iter().map(|w| (w.kind, w.mesh_at(t))).collect();
+    let moved: Vec<_> = sim
+        .solver
+        .walls
+        .iter()
+        .map(|w| (w.kind, w.mesh_at(t)))
+        .collect();
     sim.solver
         .particles
         .pos
@@ -386,7 +391,7 @@ fn fast_paddle_lets_no_particle_into_itself() {
     let tip = omega * half_length;
     eprintln!(
         "paddle: tip {tip:.2} m/s, water rms speed {rms_fluid:.3} m/s (mean over 0.3 s), fastest particle {max_fluid:.3} m/s; {} steps, {} guard crossings, {} plane pushes",
-        sim.solver.steps, sim.solver.guard_crossing_hits, sim.solver.guard_plane_hits
+        sim.solver.steps, sim.solver.guard_hits.crossing, sim.solver.guard_hits.plane
     );
     assert_eq!(inside, 0, "particles inside a wall (summed over checks)");
     assert_eq!(sim.solver.particles.len(), start_count, "particles lost");

@@ -6,8 +6,8 @@ mod common;
 
 use common::{examples_dir, run_until, segment_crosses_triangle, simulation};
 use glam::DVec3;
-use polywall::setup::Simulation;
 use polywall::wall::WallKind;
+use polywall::world::Simulation;
 
 /// Runs `sim` to `t_end`, checking after every step that no particle is inside a solid or
 /// container and that no particle's motion crossed a shell triangle. Returns (checks, crossings).
@@ -19,7 +19,7 @@ fn check_no_penetration(sim: &mut Simulation, t_end: f64) -> (usize, usize) {
         let p = &sim.solver.particles;
         for (i, &x) in p.pos.iter().enumerate() {
             let prev = old.get(p.id[i] as usize).copied().unwrap_or(x);
-            for w in &sim.walls {
+            for w in &sim.solver.walls {
                 match w.kind {
                     WallKind::Shell => {
                         if prev.is_nan() {
@@ -131,7 +131,7 @@ fn fast_jet_onto_a_solid_cube_does_not_enter_it() {
         "#,
         &dir,
     );
-    assert_eq!(sim.walls[0].kind, WallKind::Solid);
+    assert_eq!(sim.solver.walls[0].kind, WallKind::Solid);
     assert_eq!(check_no_penetration(&mut sim, 0.3), (0, 0));
 }
 
@@ -160,7 +160,7 @@ fn fast_jet_onto_a_thin_shell_does_not_pass_through() {
         "#,
         &dir,
     );
-    assert_eq!(sim.walls[0].kind, WallKind::Shell);
+    assert_eq!(sim.solver.walls[0].kind, WallKind::Shell);
     assert_eq!(check_no_penetration(&mut sim, 0.25), (0, 0));
 }
 

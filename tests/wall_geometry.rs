@@ -6,9 +6,10 @@ use std::f64::consts::{PI, TAU};
 use std::path::{Path, PathBuf};
 
 use glam::{DVec3, IVec3, Vec3A};
+use polywall::wall::geometry::triangle_box_overlap;
 use polywall::wall::planes::{edge_dihedral, edge_plane, vertex_plane, vertex_solid_angle, Plane};
 use polywall::wall::topology::Topology;
-use polywall::wall::voxelizer::{overlapped_cells, triangle_box_overlap, Grid, CELL_WIDENING};
+use polywall::wall::voxelizer::{overlapped_cells, Grid, CELL_WIDENING};
 use polywall::wall::{DiscreteBoundary, TriMesh, WallKind};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};

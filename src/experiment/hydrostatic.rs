@@ -8,7 +8,8 @@ use std::path::Path;
 
 use anyhow::Result;
 
-use super::{shipped_scene, simulate, table, WallModel};
+use super::{set_boundary, shipped_scene, simulate, table};
+use crate::boundary::BoundaryMethod;
 use crate::render::plot::{LinePlot, Series, PALETTE};
 use crate::scene::Scene;
 
@@ -19,7 +20,7 @@ const SETTLED_FROM: f64 = 1.5;
 
 /// Density error per distance bin (bins of width r from the wall).
 pub struct Profile {
-    pub model: WallModel,
+    pub model: BoundaryMethod,
     pub particles: usize,
     /// (bin centre distance / r, mean rho/rho0 - 1, samples)
     pub bins: Vec<(f64, f64, usize)>,
@@ -29,15 +30,15 @@ pub struct Profile {
     pub guard_crossings: u64,
 }
 
-pub fn scene(model: WallModel, duration: f64, base: &Path) -> Result<Scene> {
+pub fn scene(model: BoundaryMethod, duration: f64, base: &Path) -> Result<Scene> {
     let mut scene = shipped_scene(SCENE, base)?;
     scene.simulation.duration = duration;
-    model.apply(&mut scene);
+    set_boundary(&mut scene, model);
     Ok(scene)
 }
 
 /// Settles the shipped tank for `duration` (> `SETTLED_FROM`) and bins its density errors.
-pub fn measure(model: WallModel, duration: f64, dir: &Path) -> Result<Profile> {
+pub fn measure(model: BoundaryMethod, duration: f64, dir: &Path) -> Result<Profile> {
     let scene = scene(model, duration, dir)?;
     let res = simulate(&scene, dir)?;
     let r = scene.simulation.particle_radius;
@@ -90,7 +91,7 @@ pub fn measure(model: WallModel, duration: f64, dir: &Path) -> Result<Profile> {
 
 pub fn report(out: &Path) -> Result<String> {
     let mut profiles = Vec::new();
-    for model in WallModel::BOTH {
+    for model in BoundaryMethod::BOTH {
         profiles.push(measure(model, 2.0, &out.join(model.name()))?);
     }
     let mut md = String::new();

@@ -11,11 +11,13 @@ use std::path::Path;
 use anyhow::Result;
 use glam::{DMat3, DVec3};
 
-use super::{fit_slope, shipped_scene, simulate, table, WallModel};
-use crate::io::Frame;
+use super::{fit_slope, set_boundary, shipped_scene, simulate, table};
+use crate::boundary::BoundaryMethod;
+use crate::boundary::Slip;
+use crate::output::frames::Frame;
 use crate::render::plot::{LinePlot, Series, PALETTE};
 use crate::render::{render_run, FrameSelection, View};
-use crate::scene::{Scene, SlipSpec};
+use crate::scene::Scene;
 
 const SCENE: &str = include_str!("../../examples/inclined_plane/scene.toml");
 
@@ -33,7 +35,7 @@ pub struct Ramp {
     pub theta_deg: f64,
     pub phi_deg: f64,
     /// Free slip (the experiment) or no slip (shown for comparison: no analytic answer).
-    pub slip: SlipSpec,
+    pub slip: Slip,
 }
 
 impl Ramp {
@@ -58,13 +60,13 @@ impl Ramp {
 
     /// The shipped scene with this ramp, wall model and particle radius, the block placed
     /// `UPHILL` up the slope from the face's centre.
-    pub fn scene(self, model: WallModel, radius: f64, base: &Path) -> Result<Scene> {
+    pub fn scene(self, model: BoundaryMethod, radius: f64, base: &Path) -> Result<Scene> {
         let mut scene = shipped_scene(SCENE, base)?;
         scene.simulation.particle_radius = radius;
         let wall = &mut scene.wall[0];
         wall.rotate_deg = [0.0, self.theta_deg, self.phi_deg];
         wall.slip = self.slip;
-        model.apply(&mut scene);
+        set_boundary(&mut scene, model);
         let (lo, hi) = self.block();
         let block = &mut scene.fluid_block[0];
         block.min = lo.to_array();
@@ -91,7 +93,7 @@ impl Ramp {
 #[derive(Clone, Debug)]
 pub struct SlopeResult {
     pub ramp: Ramp,
-    pub model: WallModel,
+    pub model: BoundaryMethod,
     pub particles: usize,
     /// Fitted centre-of-mass acceleration along the slope, m/s^2.
     pub acceleration: f64,
@@ -115,7 +117,7 @@ impl SlopeResult {
 }
 
 /// Runs one ramp with one wall model into `dir` and measures it.
-pub fn measure(ramp: Ramp, model: WallModel, radius: f64, dir: &Path) -> Result<SlopeResult> {
+pub fn measure(ramp: Ramp, model: BoundaryMethod, radius: f64, dir: &Path) -> Result<SlopeResult> {
     let scene = ramp.scene(model, radius, dir)?;
     let res = simulate(&scene, dir)?;
     let g = DVec3::from_array(scene.simulation.gravity);
@@ -203,11 +205,11 @@ pub fn report(out: &Path) -> Result<String> {
     let mut results = Vec::new();
     for theta in [10.0, 20.0, 30.0] {
         for phi in [0.0, 17.0] {
-            for model in WallModel::BOTH {
+            for model in BoundaryMethod::BOTH {
                 let ramp = Ramp {
                     theta_deg: theta,
                     phi_deg: phi,
-                    slip: SlipSpec::FreeSlip,
+                    slip: Slip::FreeSlip,
                 };
                 let dir = out.join(format!("theta{theta}_phi{phi}_{}", model.name()));
                 results.push(measure(ramp, model, radius, &dir)?);
@@ -215,11 +217,11 @@ pub fn report(out: &Path) -> Result<String> {
         }
     }
     let mut no_slip = Vec::new();
-    for model in WallModel::BOTH {
+    for model in BoundaryMethod::BOTH {
         let ramp = Ramp {
             theta_deg: 20.0,
             phi_deg: 17.0,
-            slip: SlipSpec::NoSlip,
+            slip: Slip::NoSlip,
         };
         let dir = out.join(format!("theta20_phi17_no-slip_{}", model.name()));
         no_slip.push(measure(ramp, model, radius, &dir)?);
@@ -239,8 +241,8 @@ pub fn report(out: &Path) -> Result<String> {
         .map(|r| {
             vec![
                 match r.ramp.slip {
-                    SlipSpec::FreeSlip => "free".into(),
-                    SlipSpec::NoSlip => "no (no analytic value)".into(),
+                    Slip::FreeSlip => "free".into(),
+                    Slip::NoSlip => "no (no analytic value)".into(),
                 },
                 format!("{}", r.ramp.theta_deg),
                 format!("{}", r.ramp.phi_deg),
@@ -286,12 +288,12 @@ pub fn report(out: &Path) -> Result<String> {
                 let measured = Series {
                     label: format!("{} deg {}", r.ramp.theta_deg, r.model.name()),
                     points: r.velocity.clone(),
-                    colour: if r.model == WallModel::Particles {
+                    colour: if r.model == BoundaryMethod::Particles {
                         colour.map(|c| c / 2)
                     } else {
                         colour
                     },
-                    dashed: r.model == WallModel::Particles,
+                    dashed: r.model == BoundaryMethod::Particles,
                 };
                 let last = r.velocity.last().map_or(0.0, |v| v.0);
                 let analytic = Series {
@@ -300,7 +302,7 @@ pub fn report(out: &Path) -> Result<String> {
                     colour: [160, 160, 160],
                     dashed: true,
                 };
-                if r.model == WallModel::Reconstructed {
+                if r.model == BoundaryMethod::Reconstructed {
                     vec![measured, analytic]
                 } else {
                     vec![measured]
@@ -310,7 +312,7 @@ pub fn report(out: &Path) -> Result<String> {
     };
     plot.save(&out.join("slope_velocity.png"))?;
     let _ = writeln!(md, "\n![velocity along the slope](slope_velocity.png)\n");
-    for model in WallModel::BOTH {
+    for model in BoundaryMethod::BOTH {
         let dir = out.join(format!("theta20_phi17_{}", model.name()));
         let img = render_run(
             &dir,
@@ -336,11 +338,11 @@ mod tests {
         let ramp = Ramp {
             theta_deg: 20.0,
             phi_deg: 17.0,
-            slip: SlipSpec::FreeSlip,
+            slip: Slip::FreeSlip,
         };
         let shipped = shipped_scene(SCENE, Path::new(".")).unwrap();
         let built = ramp
-            .scene(WallModel::Reconstructed, 0.0025, Path::new("."))
+            .scene(BoundaryMethod::Reconstructed, 0.0025, Path::new("."))
             .unwrap();
         assert_eq!(shipped.wall[0].rotate_deg, built.wall[0].rotate_deg);
         for k in 0..3 {

@@ -17,10 +17,12 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
-use crate::io::{read_frame, Frame};
-use crate::run::{run, RunOptions, Summary};
-use crate::scene::{BoundarySpec, Scene};
-use crate::setup::Simulation;
+use crate::boundary::BoundaryMethod;
+use crate::output::frames::{read_frame, Frame};
+use crate::output::summary::Summary;
+use crate::run::{run, RunOptions};
+use crate::scene::Scene;
+use crate::world::Simulation;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Experiment {
@@ -29,31 +31,10 @@ pub enum Experiment {
     Hydrostatic,
 }
 
-/// The two wall models compared.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum WallModel {
-    Reconstructed,
-    Particles,
-}
-
-impl WallModel {
-    pub const BOTH: [WallModel; 2] = [WallModel::Reconstructed, WallModel::Particles];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            WallModel::Reconstructed => "reconstructed",
-            WallModel::Particles => "particles",
-        }
-    }
-
-    /// Sets every wall of `scene` to this model.
-    pub fn apply(self, scene: &mut Scene) {
-        for w in &mut scene.wall {
-            w.boundary = match self {
-                WallModel::Reconstructed => BoundarySpec::Reconstructed,
-                WallModel::Particles => BoundarySpec::Particles,
-            };
-        }
+/// Sets every wall of `scene` to the boundary model `method` (the two models compared).
+pub fn set_boundary(scene: &mut Scene, method: BoundaryMethod) {
+    for w in &mut scene.wall {
+        w.boundary = method;
     }
 }
 

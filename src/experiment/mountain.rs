@@ -11,8 +11,9 @@ use std::path::Path;
 use anyhow::Result;
 use glam::DVec3;
 
-use super::{shipped_scene, simulate, table, WallModel};
-use crate::io::Frame;
+use super::{set_boundary, shipped_scene, simulate, table};
+use crate::boundary::BoundaryMethod;
+use crate::output::frames::Frame;
 use crate::render::{render_run, stack_images, FrameSelection, View};
 use crate::scene::Scene;
 
@@ -70,7 +71,7 @@ pub fn area_shares() -> [f64; 4] {
 
 /// What a mountain run measured.
 pub struct MountainResult {
-    pub model: WallModel,
+    pub model: BoundaryMethod,
     pub particles: usize,
     /// At each of `TIMES`: (fraction on the slopes, mean speed down the slope of those, m/s).
     pub on_slopes: Vec<(f64, f64)>,
@@ -106,20 +107,25 @@ fn on_slopes(f: &Frame, band: f64) -> (f64, f64) {
 }
 
 /// The shipped mountain scene with one wall model, `radius` and `duration`, frames every 10 ms.
-pub fn scene(model: WallModel, radius: f64, duration: f64, dir: &Path) -> Result<Scene> {
+pub fn scene(model: BoundaryMethod, radius: f64, duration: f64, dir: &Path) -> Result<Scene> {
     std::fs::create_dir_all(dir)?;
     std::fs::write(dir.join("mountain.obj"), MESH)?;
     let mut scene = shipped_scene(SCENE, dir)?;
     scene.simulation.particle_radius = radius;
     scene.simulation.duration = duration;
     scene.simulation.frame_rate = FRAME_RATE;
-    model.apply(&mut scene);
+    set_boundary(&mut scene, model);
     Ok(scene)
 }
 
 /// Runs the mountain with one wall model into `dir` and measures it; `times` may be cut short
 /// by `duration`.
-pub fn measure(model: WallModel, radius: f64, duration: f64, dir: &Path) -> Result<MountainResult> {
+pub fn measure(
+    model: BoundaryMethod,
+    radius: f64,
+    duration: f64,
+    dir: &Path,
+) -> Result<MountainResult> {
     let scene = scene(model, radius, duration, dir)?;
     let res = simulate(&scene, dir)?;
     let frame_at =
@@ -174,7 +180,7 @@ pub fn report(out: &Path) -> Result<String> {
     let radius = 0.002;
     let duration = 0.9;
     let mut results = Vec::new();
-    for model in WallModel::BOTH {
+    for model in BoundaryMethod::BOTH {
         let dir = out.join(model.name());
         results.push(measure(model, radius, duration, &dir)?);
     }

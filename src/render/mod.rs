@@ -18,10 +18,10 @@ use tiny_skia::{
     SpreadMode, Stroke, Transform,
 };
 
-use crate::io::{read_frame, Frame};
+use crate::output::frames::{read_frame, Frame};
+use crate::output::walls::WallsJson;
 use crate::wall::topology::Topology;
 use crate::wall::TriMesh;
-use crate::wall_export::WallsJson;
 use text::{draw_text, text_width};
 
 /// Viewing direction.

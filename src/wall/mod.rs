@@ -2,26 +2,37 @@
 //! the local approximating plane <n, r, d> — plus the analytic wall weights (SPEC sec. 3-6).
 //!
 //! Layout: `mesh` (loading, transforms, winding number), `inside` (fast exact inside test),
-//! `topology` (edge adjacency, one-rings, validation), `planes` (face / edge / vertex planes,
-//! sec. 5), `voxelizer` (exact triangle-box voxelization, per-voxel feature choice), `query`
-//! (nearest-voxel lookup, exact segment crossing), `weights` (F_rho, F_v, F_p of sec. 3).
+//! `topology` (edge adjacency, one-rings, validation), `geometry` (triangle / box, segment and
+//! closest-point primitives), `planes` (face / edge / vertex planes, sec. 5), `voxelizer`
+//! (exact triangle-box voxelization, per-voxel feature choice), `boundary` (the discrete
+//! boundary and its eq. 15 query), `nearest` (the nearest-voxel search), `weights` (F_rho, F_v,
+//! F_p of sec. 3), `blend` (the weights a particle takes, blended over the voxel grid),
+//! `crossing` (exact mesh queries of the guard), `reach` (which particles may see a voxel).
 
+pub mod blend;
+pub mod boundary;
+pub mod crossing;
+pub mod geometry;
 pub mod inside;
 pub mod mesh;
+pub mod nearest;
 pub mod planes;
-pub mod query;
+pub mod reach;
 pub mod topology;
 pub mod voxelizer;
 pub mod weights;
 
+pub use blend::WallWeights;
+pub use boundary::DiscreteBoundary;
 pub use mesh::{MeshError, TriMesh};
-pub use query::DiscreteBoundary;
-
+pub use nearest::NearestVoxel;
 pub use planes::DEFAULT_K;
-pub use query::{NearestVoxel, WallWeights};
 pub use voxelizer::{Feature, Voxel};
 
+use std::mem::size_of;
+
 use glam::Vec3A;
+use rustc_hash::FxHashMap;
 
 /// Which side of a mesh the fluid lives on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -56,4 +67,14 @@ pub struct Crossing {
     pub t: f32,
     /// Unit normal of the triangle hit, oriented towards the segment's start point.
     pub normal: Vec3A,
+}
+
+/// Heap bytes of a vector (its capacity).
+fn vec_bytes<T>(v: &Vec<T>) -> usize {
+    v.capacity() * size_of::<T>()
+}
+
+/// Buckets plus one control byte each (hashbrown's layout).
+fn map_bytes<K, V>(m: &FxHashMap<K, V>) -> usize {
+    m.capacity() * (size_of::<(K, V)>() + 1)
 }

@@ -100,7 +100,7 @@ pub fn pressure(alpha: f32, h: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kernels::Kernels;
+    use crate::sph::kernels::Kernels;
 
     /// Integral of f(|x_i - y|, z-component weight) over the wall region z < 0 for a particle at
     /// height d, done as a plain 2D quadrature over (z, rho) in cylindrical coordinates

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use glam::{DVec3, Vec3A};
 use polywall::scene::Scene;
-use polywall::setup::Simulation;
+use polywall::world::Simulation;
 
 /// A scene from TOML text whose relative paths resolve against `base`.
 pub fn simulation(toml: &str, base: &Path) -> Simulation {

@@ -19,9 +19,11 @@
 use glam::{DVec3, IVec3, Vec3A};
 use rustc_hash::FxHashMap;
 
-use crate::kernels::Kernels;
-use crate::solver::{Params, PressureTerms, Slip};
-use crate::wall::TriMesh;
+use super::{BoundaryModel, FluidParticle, GuardPlane, Slip, WallContext};
+use crate::motion::WallPose;
+use crate::sph::kernels::Kernels;
+use crate::sph::params::{Params, PressureTerms};
+use crate::wall::{DiscreteBoundary, TriMesh};
 
 /// Boundary particles of one wall with their volumes and a static neighbour grid.
 pub struct ParticleWall {
@@ -34,13 +36,17 @@ pub struct ParticleWall {
     cell_size: f32,
     /// Cell -> `start..end` range into the sorted arrays.
     cells: FxHashMap<IVec3, (u32, u32)>,
+    /// [`rest_distance`] of the fluid lattice: closer start sites are dropped.
+    rest_distance: f32,
 }
 
 impl ParticleWall {
     /// Samples every triangle of `mesh` at spacing at most `spacing` (rows parallel to its
     /// longest edge, plus its three edges), drops samples closer than half a spacing to an
     /// earlier one (shared edges and vertices are sampled by every triangle touching them), and
-    /// computes the volumes with the poly6 kernel of support `kernels`' h.
+    /// computes the volumes with the poly6 kernel of support `kernels`' h. `spacing` is the
+    /// fluid's particle radius r (Akinci et al. 2012: boundary particles at half the fluid's
+    /// spacing 2r), so the fluid lattice's rest distance is taken at spacing 2r, h = 4r.
     pub fn sample(mesh: &TriMesh, spacing: f64, kernels: &Kernels) -> ParticleWall {
         let min_gap = 0.5 * spacing;
         let mut kept = Dedup::new(min_gap);
@@ -75,6 +81,7 @@ impl ParticleWall {
             normal,
             cell_size: h,
             cells,
+            rest_distance: rest_distance(2.0 * spacing, 4.0 * spacing) as f32,
         };
         wall.volume = wall
             .pos
@@ -149,12 +156,12 @@ impl ParticleWall {
     /// density `rho` (pressure and friction, see the module comment).
     pub fn acceleration(
         &self,
-        fluid: (Vec3A, Vec3A, f32, f32),
+        fluid: &FluidParticle,
         params: &Params,
         kernels: &Kernels,
         slip: Slip,
     ) -> Vec3A {
-        let (x, v, p, rho) = fluid;
+        let FluidParticle { x, v, p, rho } = *fluid;
         let h2 = params.h * params.h;
         let consistent = params.pressure_terms == PressureTerms::Consistent;
         let av = params.artificial_viscosity;
@@ -193,6 +200,54 @@ impl ParticleWall {
     }
 }
 
+impl BoundaryModel for ParticleWall {
+    /// Boundary particles never move in the body frame: nothing to sample.
+    fn sample(&mut self, _: &DiscreteBoundary, _: &[Vec3A], _: Option<&WallPose>, _: &Params) {}
+
+    /// Boundary particles stay in the body frame, like the voxels.
+    fn add_density(&self, _i: usize, x: Vec3A, ctx: &WallContext, rho: &mut f32, moment: &mut f32) {
+        let x_body = ctx.pose.map_or(x, |p| p.to_body(x));
+        *rho += self.density(x_body, ctx.kernels, ctx.params.rho0);
+        *moment += self.gradient_moment(x_body, ctx.kernels);
+    }
+
+    fn add_acceleration(&self, _i: usize, fluid: &FluidParticle, ctx: &WallContext, a: &mut Vec3A) {
+        let (prm, k) = (ctx.params, ctx.kernels);
+        *a += match ctx.pose {
+            None => self.acceleration(fluid, prm, k, ctx.slip),
+            // In the body frame, with the velocity relative to the wall's own at x_i (rigid
+            // motion: it differs from the boundary particles' by at most omega h).
+            Some(pose) => {
+                let body = FluidParticle {
+                    x: pose.to_body(fluid.x),
+                    v: pose.unrotate(fluid.v - pose.velocity_at(fluid.x)),
+                    ..*fluid
+                };
+                pose.rotate(self.acceleration(&body, prm, k, ctx.slip))
+            }
+        };
+    }
+
+    fn guard_plane(&self, _i: usize) -> GuardPlane {
+        GuardPlane::NoPlanes
+    }
+
+    /// Closer to the wall's plane than the lattice's [`rest_distance`].
+    fn blocks_start(&self, boundary: &DiscreteBoundary, p: Vec3A, _gap: f32) -> bool {
+        boundary.query(p).is_some_and(|s| {
+            let d = if s.two_sided { s.d.abs() } else { s.d };
+            d < self.rest_distance
+        })
+    }
+
+    fn heap_bytes(&self) -> usize {
+        let entry = std::mem::size_of::<(IVec3, (u32, u32))>() + 1;
+        (self.pos.capacity() + self.normal.capacity()) * std::mem::size_of::<Vec3A>()
+            + self.volume.capacity() * 4
+            + self.cells.capacity() * entry
+    }
+}
+
 /// Distance from a flat particle wall at which the first layer of a cubic fluid lattice of
 /// spacing `s` is at rest density. The wall's density there, rho0 (1 - (d/h)^2)^4 (the poly6
 /// integral over a plane at distance d over that at 0, which Akinci's volumes normalise to rho0),
@@ -200,7 +255,7 @@ impl ParticleWall {
 /// lattice laid r from a particle wall starts 30 % compressed (the Tait pressure then blows the
 /// fluid apart), so the lattice keeps this distance from particle walls.
 pub fn rest_distance(s: f64, h: f64) -> f64 {
-    let kernel = crate::kernels::Poly6::new(h as f32);
+    let kernel = crate::sph::kernels::Poly6::new(h as f32);
     let n = (h / s).ceil() as i32;
     let layer = |k: i32| -> f64 {
         let mut sum = 0.0;
@@ -281,6 +336,10 @@ impl Dedup {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn fluid(x: Vec3A, v: Vec3A, p: f32, rho: f32) -> FluidParticle {
+        FluidParticle { x, v, p, rho }
+    }
 
     fn square(side: f64) -> TriMesh {
         TriMesh {
@@ -371,7 +430,7 @@ mod tests {
         let wall = ParticleWall::sample(&square(0.2), r, &k);
         let d = rest_distance(s, h);
         assert!((d / r - 2.3).abs() < 0.1, "{}", d / r);
-        let mass = 1000.0 * s.powi(3) / crate::setup::lattice_density_sum(s, h);
+        let mass = 1000.0 * s.powi(3) / crate::sph::resolution::lattice_density_sum(s, h);
         let x = DVec3::new(0.1, 0.1, d);
         let mut fluid = 0.0;
         for i in -3..=3 {
@@ -395,20 +454,20 @@ mod tests {
         let h = 4.0 * s as f32;
         let k = Kernels::new(h);
         let wall = ParticleWall::sample(&square(0.2), s, &k);
-        let prm = crate::solver::tests::params(h);
+        let prm = crate::sph::params::test_params(h);
         let d = 0.5 * h;
         let x = Vec3A::new(0.1, 0.1, d);
         let (p, rho) = (2000.0, 1000.0);
-        let a = wall.acceleration((x, Vec3A::ZERO, p, rho), &prm, &k, Slip::NoSlip);
+        let a = wall.acceleration(&fluid(x, Vec3A::ZERO, p, rho), &prm, &k, Slip::NoSlip);
         let q = 1.0 - (d / h).powi(2);
         let expected = p / (rho * rho) * 1000.0 * 8.0 * d / (h * h) * q.powi(3);
         assert!((a.z / expected - 1.0).abs() < 0.01, "{} vs {expected}", a.z);
         assert!(a.x.abs().max(a.y.abs()) < 1e-3 * a.z, "{a}");
         let sliding = Vec3A::new(0.5, 0.2, -0.1);
-        let free = wall.acceleration((x, sliding, 0.0, rho), &prm, &k, Slip::FreeSlip);
+        let free = wall.acceleration(&fluid(x, sliding, 0.0, rho), &prm, &k, Slip::FreeSlip);
         assert!(free.x.abs().max(free.y.abs()) < 1e-6, "{free}");
         assert!(free.z > 0.0, "approaching: pushed back, {free}");
-        let stuck = wall.acceleration((x, sliding, 0.0, rho), &prm, &k, Slip::NoSlip);
+        let stuck = wall.acceleration(&fluid(x, sliding, 0.0, rho), &prm, &k, Slip::NoSlip);
         assert!(
             stuck.x < 0.0 && stuck.y < 0.0,
             "no-slip friction opposes sliding: {stuck}"

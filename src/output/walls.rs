@@ -13,7 +13,7 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 
-use crate::setup::WallInfo;
+use crate::boundary::Wall;
 use crate::wall::TriMesh;
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -35,6 +35,17 @@ pub struct Transform {
     pub rotation: [f64; 4],
 }
 
+impl Transform {
+    /// The rigid transform from the wall's t = 0 world-space mesh to its pose at `time`.
+    pub fn at(wall: &Wall, time: f64) -> Transform {
+        let s = wall.motion.state(time);
+        Transform {
+            translation: s.translation().to_array(),
+            rotation: s.rotation.to_array(),
+        }
+    }
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct FrameTransforms {
     pub frame: usize,
@@ -51,7 +62,7 @@ pub struct WallsJson {
 
 impl WallsJson {
     /// Writes every wall's OBJ under `out_dir/walls/` and starts an empty frame list.
-    pub fn export_meshes(out_dir: &Path, walls: &[WallInfo]) -> Result<WallsJson> {
+    pub fn export_meshes(out_dir: &Path, walls: &[Wall]) -> Result<WallsJson> {
         let dir = out_dir.join("walls");
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("cannot create {}", dir.display()))?;
@@ -63,12 +74,7 @@ impl WallsJson {
                 label: w.label.clone(),
                 mesh,
                 kind: format!("{:?}", w.kind).to_lowercase(),
-                boundary: if w.particle_boundary {
-                    "particles"
-                } else {
-                    "reconstructed"
-                }
-                .into(),
+                boundary: w.method.name().into(),
                 moving: w.is_moving(),
             });
         }
@@ -79,8 +85,8 @@ impl WallsJson {
     }
 
     /// Records the walls' poses at one written frame.
-    pub fn record(&mut self, frame: usize, time: f64, walls: &[WallInfo]) {
-        let transforms = walls.iter().map(|w| w.transform_at(time)).collect();
+    pub fn record(&mut self, frame: usize, time: f64, walls: &[Wall]) {
+        let transforms = walls.iter().map(|w| Transform::at(w, time)).collect();
         self.frames.push(FrameTransforms {
             frame,
             time,

@@ -1,0 +1,202 @@
+//! The reconstructed polygon wall (the seed paper; SPEC sec. 3-5): each particle near the wall
+//! takes the plane of its nearest voxel (eq. 15) and gets the analytic half-space weights of
+//! that plane: density F_rho, pressure (docs/method.md (M1), or SPEC's p F_p n) and viscosity
+//! F_v. With `wall_density = "smooth"` the density weight and its gradient are blended over the
+//! voxel grid ((M5)-(M6)). A moving wall is queried in its body frame (SPEC sec. 7) and moves
+//! the fluid through its velocity at the F_v centroid ((M7)).
+
+use glam::Vec3A;
+use rayon::prelude::*;
+
+use super::{BoundaryModel, FluidParticle, GuardPlane, Slip, WallContext};
+use crate::motion::WallPose;
+use crate::sph::params::{Params, PressureTerms, WallDensity};
+use crate::wall::reach::ReachMap;
+use crate::wall::{weights, DiscreteBoundary, WallWeights};
+
+/// What one particle sees of the wall this step. `d = INFINITY` when out of reach. For
+/// two-sided shell planes `d >= 0` and `normal` already points to the particle's side;
+/// `normal` and `weights.density_grad` are in the world frame.
+#[derive(Clone, Copy, Debug)]
+struct PlaneSample {
+    d: f32,
+    normal: Vec3A,
+    /// The plane fills a concave edge or corner ([`crate::wall::Voxel::fills`]).
+    fills: bool,
+    /// The nearest plane's weights, or those blended over the voxel grid; 0 out of reach.
+    weights: WallWeights,
+}
+
+impl Default for PlaneSample {
+    fn default() -> Self {
+        PlaneSample {
+            d: f32::INFINITY,
+            normal: Vec3A::ZERO,
+            fills: false,
+            weights: WallWeights::default(),
+        }
+    }
+}
+
+/// The per-particle planes of one reconstructed wall.
+pub struct PolygonWall {
+    /// Where a particle may be within reach of a voxel (most are not).
+    reach: ReachMap,
+    planes: Vec<PlaneSample>,
+    /// Per particle, the wall's velocity at the F_v centroid (moving walls only).
+    wall_velocity: Vec<Vec3A>,
+}
+
+impl PolygonWall {
+    pub fn new(boundary: &DiscreteBoundary) -> PolygonWall {
+        PolygonWall {
+            reach: ReachMap::new(
+                boundary.voxels().iter().map(|v| v.centre),
+                boundary.reach() as f32,
+            ),
+            planes: Vec::new(),
+            wall_velocity: Vec::new(),
+        }
+    }
+}
+
+/// The plane and weights seen from `p` (body frame); shell planes turned to `p`'s side.
+fn sample_plane(boundary: &DiscreteBoundary, p: Vec3A, params: &Params) -> PlaneSample {
+    let Some(w) = boundary.query(p) else {
+        return PlaneSample::default();
+    };
+    let (d, normal, fills) = if w.two_sided && w.d < 0.0 {
+        (-w.d, -w.normal, false)
+    } else {
+        (w.d, w.normal, w.fills)
+    };
+    let (h, rho0) = (params.h, params.rho0);
+    let weights = (params.wall_density == WallDensity::Smooth)
+        .then(|| boundary.smooth_weights(p, h, rho0))
+        .flatten()
+        .unwrap_or_else(|| WallWeights::of_plane(d, normal, h, rho0)); // SPEC eq. 8-10
+    PlaneSample {
+        d,
+        normal,
+        fills,
+        weights,
+    }
+}
+
+impl BoundaryModel for PolygonWall {
+    fn sample(
+        &mut self,
+        boundary: &DiscreteBoundary,
+        pos: &[Vec3A],
+        pose: Option<&WallPose>,
+        params: &Params,
+    ) {
+        let n = pos.len();
+        self.planes.resize(n, PlaneSample::default());
+        let reach = &self.reach;
+        // p in the body frame; most particles are out of every voxel's reach
+        let sample = |p: Vec3A| {
+            if reach.may_reach(p) {
+                sample_plane(boundary, p, params)
+            } else {
+                PlaneSample::default()
+            }
+        };
+        let Some(pose) = pose else {
+            self.wall_velocity.clear();
+            self.planes
+                .par_iter_mut()
+                .zip(pos.par_iter())
+                .with_min_len(512)
+                .for_each(|(plane, &p)| *plane = sample(p));
+            return;
+        };
+        let h = params.h;
+        self.wall_velocity.resize(n, Vec3A::ZERO);
+        self.planes
+            .par_iter_mut()
+            .zip(self.wall_velocity.par_iter_mut())
+            .zip(pos.par_iter())
+            .with_min_len(512)
+            .for_each(|((plane, vw), &p)| {
+                *plane = sample(pose.to_body(p));
+                plane.normal = pose.rotate(plane.normal);
+                plane.weights.density_grad = pose.rotate(plane.weights.density_grad);
+                if plane.d.is_finite() {
+                    // (M7): at the F_v-weighted centroid of the wall half-space
+                    let depth = h * weights::viscosity_centroid_depth(plane.d / h);
+                    *vw = pose.velocity_at(p - plane.normal * depth);
+                }
+            });
+    }
+
+    fn add_density(
+        &self,
+        i: usize,
+        _x: Vec3A,
+        _ctx: &WallContext,
+        rho: &mut f32,
+        moment: &mut f32,
+    ) {
+        let w = &self.planes[i].weights;
+        *rho += w.density;
+        *moment += w.moment;
+    }
+
+    fn add_acceleration(&self, i: usize, fluid: &FluidParticle, ctx: &WallContext, a: &mut Vec3A) {
+        let plane = &self.planes[i];
+        let prm = ctx.params;
+        let (h, mu) = (prm.h, prm.mu);
+        let d = plane.d;
+        if d >= h {
+            return;
+        }
+        let FluidParticle { v, p, rho, .. } = *fluid;
+        let (alpha, n) = (d / h, plane.normal);
+        *a += match prm.pressure_terms {
+            PressureTerms::Consistent => plane.weights.density_grad * -(p / (rho * rho)), // (M1)
+            PressureTerms::Spec => n * (p * weights::pressure(alpha, h) / rho),
+        };
+        // v_wall - v_i (v_wall = 0 for a static wall)
+        let rel = self.wall_velocity.get(i).map_or(-v, |&vw| vw - v);
+        let rel = match ctx.slip {
+            Slip::NoSlip => rel,
+            Slip::FreeSlip => n * rel.dot(n),
+        };
+        *a += rel * (weights::viscosity(alpha, mu, h) / rho); // SPEC eq. 11-13
+    }
+
+    fn guard_plane(&self, i: usize) -> GuardPlane {
+        let plane = &self.planes[i];
+        if plane.d.is_finite() {
+            GuardPlane::Seen {
+                d: plane.d,
+                normal: plane.normal,
+                fills: plane.fills,
+            }
+        } else {
+            GuardPlane::OutOfReach
+        }
+    }
+
+    /// Closer than half the gap to the plane: a lattice laid against a wall starts r from it,
+    /// and the guard's first step moves particles a little closer than the gap.
+    fn blocks_start(&self, boundary: &DiscreteBoundary, p: Vec3A, gap: f32) -> bool {
+        let min = 0.5 * gap;
+        boundary.query(p).is_some_and(|s| {
+            if s.fills {
+                // a plane filling a concave edge or corner lies in front of the faces (M14):
+                // the guard keeps the gap from the faces there, so the start does too
+                boundary.surface_near(p, min).is_some()
+            } else {
+                let d = if s.two_sided { s.d.abs() } else { s.d };
+                d < min
+            }
+        })
+    }
+
+    fn heap_bytes(&self) -> usize {
+        self.planes.capacity() * std::mem::size_of::<PlaneSample>()
+            + self.wall_velocity.capacity() * std::mem::size_of::<Vec3A>()
+    }
+}

@@ -1,0 +1,125 @@
+//! `summary.json` (SPEC sec. 11): what a run did, with its density errors, the independent count
+//! of particles inside walls and the guard's statistics.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::sph::timings::PhaseTimes;
+use crate::world::Simulation;
+
+#[derive(Clone, Debug, Serialize)]
+pub struct WallSummary {
+    pub label: String,
+    pub kind: String,
+    pub voxels: usize,
+}
+
+/// `summary.json`. Density errors are compression errors, (rho / rho0 - 1) where positive, over
+/// the particles of every written frame: free-surface particles legitimately have rho < rho0
+/// in weakly compressible SPH, so only compression measures the pressure solver's error.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub particles: usize,
+    pub steps: u64,
+    pub simulated_time: f64,
+    pub wall_seconds: f64,
+    pub particle_steps_per_second: f64,
+    pub max_density_error: f64,
+    pub mean_density_error: f64,
+    /// Largest number of particles found inside a solid or container wall in any frame, by the
+    /// winding number of the original mesh (along a ray, `wall::inside`).
+    pub particles_inside_walls: usize,
+    pub frames: usize,
+    pub particles_dropped_at_start: usize,
+    pub particles_removed_outside_domain: usize,
+    /// Pushes back to `wall_gap` (from the local plane or from the mesh itself).
+    pub guard_plane_corrections: u64,
+    /// Motions stopped by the exact segment test against the mesh.
+    pub guard_crossing_corrections: u64,
+    pub speed_of_sound: f64,
+    pub seconds_per_phase: PhaseTimes,
+    pub walls: Vec<WallSummary>,
+}
+
+/// Statistics gathered at each written frame.
+#[derive(Default)]
+pub struct FrameStats {
+    frames: usize,
+    sum_mean_error: f64,
+    max_error: f64,
+    max_inside: usize,
+}
+
+impl FrameStats {
+    pub fn record(&mut self, sim: &Simulation) {
+        let rho0 = sim.solver.params.rho0 as f64;
+        let rho = sim.solver.densities();
+        if !rho.is_empty() {
+            let (sum, max) = rho
+                .par_iter()
+                .map(|&r| (r as f64 / rho0 - 1.0).max(0.0))
+                .fold(|| (0.0, 0.0f64), |a, e| (a.0 + e, a.1.max(e)))
+                .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1.max(b.1)));
+            self.sum_mean_error += sum / rho.len() as f64;
+            self.max_error = self.max_error.max(max);
+        }
+        self.max_inside = self.max_inside.max(count_inside_walls(sim));
+        self.frames += 1;
+    }
+}
+
+/// Particles inside any solid or container wall, by the independent inside test of the
+/// original mesh (`wall::inside`).
+pub fn count_inside_walls(sim: &Simulation) -> usize {
+    let inside: Vec<_> = sim
+        .solver
+        .walls
+        .iter()
+        .map(|w| w.contains_at(sim.solver.time))
+        .collect();
+    sim.solver
+        .particles
+        .pos
+        .par_iter()
+        .filter(|&&p| inside.iter().any(|contains| contains(p)))
+        .count()
+}
+
+impl Summary {
+    /// The summary of `sim` after its run: `stats` of the written frames, the run's wall-clock
+    /// seconds and the particle-steps it took.
+    pub fn new(
+        sim: &Simulation,
+        stats: &FrameStats,
+        wall_seconds: f64,
+        particle_steps: u64,
+    ) -> Self {
+        let solver = &sim.solver;
+        Summary {
+            particles: solver.particles.len(),
+            steps: solver.steps,
+            simulated_time: solver.time,
+            wall_seconds,
+            particle_steps_per_second: particle_steps as f64 / wall_seconds.max(1e-9),
+            max_density_error: stats.max_error,
+            mean_density_error: stats.sum_mean_error / stats.frames.max(1) as f64,
+            particles_inside_walls: stats.max_inside,
+            frames: stats.frames,
+            particles_dropped_at_start: sim.dropped_at_start,
+            particles_removed_outside_domain: sim.removed_outside,
+            guard_plane_corrections: solver.guard_hits.plane,
+            guard_crossing_corrections: solver.guard_hits.crossing,
+            speed_of_sound: solver.params.sound_speed as f64,
+            seconds_per_phase: solver.timings,
+            walls: solver
+                .walls
+                .iter()
+                .map(|w| WallSummary {
+                    label: w.label.clone(),
+                    kind: format!("{:?}", w.kind).to_lowercase(),
+                    voxels: w.boundary.voxel_count(),
+                })
+                .collect(),
+        }
+    }
+}

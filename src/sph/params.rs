@@ -1,0 +1,73 @@
+//! Physical and numerical constants of one simulation, and the method choices a scene makes.
+
+use glam::Vec3A;
+use serde::Deserialize;
+
+/// Which pair of pressure terms the solver uses (`[fluid] pressure_terms`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PressureTerms {
+    /// Energy-consistent terms: the wall term of docs/method.md (M1) and the symmetric pair
+    /// term (M2) with SPEC's spiky gradient, divided by the pair's gradient moment (M3).
+    #[default]
+    Consistent,
+    /// SPEC sec. 2-3 as written: Müller's spiky-gradient pair force and the mirror wall force
+    /// p_i F_p(alpha) n. Not the gradient of any energy: next to walls it pumps energy in.
+    Spec,
+}
+
+/// How a particle samples a reconstructed wall's density weight (`[simulation] wall_density`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WallDensity {
+    /// Blended over the voxel grid (docs/method.md (M5)-(M6)): continuous across plane switches.
+    #[default]
+    Smooth,
+    /// SPEC sec. 4.3: the nearest voxel's plane alone.
+    Nearest,
+}
+
+/// Physical and numerical constants of one simulation.
+#[derive(Clone, Debug)]
+pub struct Params {
+    /// Particle radius r: spacing 2r, support h = 4r, mass of docs/method.md (M9).
+    pub radius: f32,
+    pub h: f32,
+    pub mass: f32,
+    pub rho0: f32,
+    /// Dynamic viscosity mu (Pa s).
+    pub mu: f32,
+    /// Speed of sound c of the Tait equation.
+    pub sound_speed: f32,
+    pub gravity: Vec3A,
+    /// CFL number lambda of docs/method.md (M8).
+    pub cfl: f32,
+    /// A fixed step replaces the limits of (M8) when set.
+    pub fixed_dt: Option<f32>,
+    /// Minimum distance to a wall plane that the guard restores (SPEC sec. 8, (M14)).
+    pub wall_gap: f32,
+    /// Monaghan's artificial viscosity alpha of (M10) (0 = off).
+    pub artificial_viscosity: f32,
+    pub pressure_terms: PressureTerms,
+    pub wall_density: WallDensity,
+}
+
+/// Parameters for unit tests: water with SPEC's h = 4r, no gravity.
+#[cfg(test)]
+pub(crate) fn test_params(h: f32) -> Params {
+    Params {
+        radius: 0.25 * h,
+        h,
+        mass: 1.0,
+        rho0: 1000.0,
+        mu: 0.01,
+        sound_speed: 20.0,
+        gravity: Vec3A::ZERO,
+        cfl: 0.4,
+        fixed_dt: None,
+        wall_gap: 0.25 * h,
+        artificial_viscosity: 0.02,
+        pressure_terms: PressureTerms::Consistent,
+        wall_density: WallDensity::Smooth,
+    }
+}

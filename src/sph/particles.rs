@@ -1,0 +1,50 @@
+//! The fluid particles as a structure of arrays (SPlisHSPlasH's `SimulationData`: data apart
+//! from the algorithms that use it).
+
+use glam::Vec3A;
+
+/// Structure of arrays for the fluid particles; all arrays share one ordering, which changes
+/// every step (see [`crate::sph::neighbours::NeighbourGrid`]). `id` keeps each particle's identity across reorders.
+#[derive(Default, Clone)]
+pub struct Particles {
+    pub pos: Vec<Vec3A>,
+    pub vel: Vec<Vec3A>,
+    pub acc: Vec<Vec3A>,
+    pub rho: Vec<f32>,
+    pub pressure: Vec<f32>,
+    pub id: Vec<u32>,
+}
+
+impl Particles {
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    pub fn push(&mut self, pos: Vec3A, vel: Vec3A, rho0: f32) {
+        let id = self.id.len() as u32;
+        self.pos.push(pos);
+        self.vel.push(vel);
+        self.acc.push(Vec3A::ZERO);
+        self.rho.push(rho0);
+        self.pressure.push(0.0);
+        self.id.push(id);
+    }
+
+    /// Keeps the particles for which `keep(i)` is true.
+    pub fn retain(&mut self, keep: impl Fn(usize) -> bool) {
+        let idx: Vec<usize> = (0..self.len()).filter(|&i| keep(i)).collect();
+        fn pick<T: Copy>(v: &mut Vec<T>, idx: &[usize]) {
+            *v = idx.iter().map(|&i| v[i]).collect();
+        }
+        pick(&mut self.pos, &idx);
+        pick(&mut self.vel, &idx);
+        pick(&mut self.acc, &idx);
+        pick(&mut self.rho, &idx);
+        pick(&mut self.pressure, &idx);
+        pick(&mut self.id, &idx);
+    }
+}

@@ -1,0 +1,386 @@
+//! The nearest voxel to a point (SPEC sec. 4.3): per query cell, a precomputed list of the
+//! voxels that can be nearest to a point in it, sorted by distance, scanned with an exact
+//! stopping bound.
+
+use glam::{I64Vec3, IVec3, Vec3A};
+use rayon::prelude::*;
+use rustc_hash::{FxHashMap, FxHashSet};
+
+use super::voxelizer::{cell_key, cell_of_key, Grid, Voxel};
+use super::{map_bytes, vec_bytes};
+
+/// The voxel nearest to a point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NearestVoxel {
+    pub voxel: u32,
+    /// `p.distance_squared(centre)`, in f32.
+    pub distance_squared: f32,
+    /// How many candidates the search looked at (for statistics).
+    pub candidates_scanned: u32,
+}
+
+/// For every query cell c (grid cell within reach of some voxel, allowing for the cell's
+/// size), the voxels that can be nearest to a point of c, sorted by distance to c's centre.
+///
+/// A point p of c is at most rho = sqrt(3) a / 2 from c, so its nearest voxel is within
+/// D_c + rho of p and D_c + 2 rho of c (D_c: c to its nearest voxel centre), and matters only
+/// if within reach + rho of c. Voxel centres are cell centres, so all of this is exact lattice
+/// arithmetic. A candidate that a nearer one beats over the whole cell is dropped.
+#[derive(Clone, Debug)]
+pub(super) struct CandidateLists {
+    /// Query cell -> list index.
+    list_of_cell: CellIndex,
+    /// List i is `voxels[offsets[i]..offsets[i + 1]]`.
+    offsets: Vec<u32>,
+    voxels: Vec<u32>,
+    cell_size: f32,
+    inv_cell_size: f32,
+    /// Added to |p - c| in the scan's stopping bound to absorb f32 rounding (length units).
+    stop_slack: f32,
+    reach_squared: f32,
+    /// Per list: the 8 query cells from this one to +1 on each axis have centres whose nearest
+    /// voxels share one plane (so a particle amid those centres sees that plane alone).
+    uniform_stencil: Vec<bool>,
+}
+
+/// Query cells are indexed by a dense array over their bounding box when that has at most this
+/// many cells per query cell (4 bytes each, against about 20-30 for a hash map entry).
+const DENSE_FACTOR: usize = 8;
+
+/// Query cell -> index of its candidate list. Box tanks and compact meshes fill much of their
+/// bounding box with query cells, and a dense array is then both smaller and faster (no hashing,
+/// neighbouring cells close in memory) than a hash map; sparse layouts (a long diagonal mesh)
+/// keep the map.
+#[derive(Clone, Debug)]
+enum CellIndex {
+    /// `lists[(z * dims.y + y) * dims.x + x]` for cell `min + (x, y, z)`; `u32::MAX`: none.
+    Dense {
+        min: IVec3,
+        dims: IVec3,
+        lists: Vec<u32>,
+    },
+    Sparse(FxHashMap<u64, u32>),
+}
+
+impl CellIndex {
+    /// Index for sorted, distinct cell `keys`, list i belonging to `keys[i]`.
+    fn new(keys: &[u64], dense_factor: usize) -> CellIndex {
+        let cells: Vec<IVec3> = keys.iter().map(|&k| cell_of_key(k)).collect();
+        let (min, max) = cells.iter().fold((IVec3::MAX, IVec3::MIN), |(lo, hi), &c| {
+            (lo.min(c), hi.max(c))
+        });
+        let dims = (max - min + 1).max(IVec3::ZERO);
+        let volume = dims.as_i64vec3().element_product() as u64;
+        if volume > 0 && volume <= (dense_factor * cells.len()) as u64 {
+            let mut lists = vec![u32::MAX; volume as usize];
+            let d = dims.as_i64vec3();
+            for (i, &c) in cells.iter().enumerate() {
+                let q = (c - min).as_i64vec3();
+                lists[((q.z * d.y + q.y) * d.x + q.x) as usize] = i as u32;
+            }
+            return CellIndex::Dense { min, dims, lists };
+        }
+        CellIndex::Sparse(
+            keys.iter()
+                .enumerate()
+                .map(|(i, &key)| (key, i as u32))
+                .collect(),
+        )
+    }
+
+    fn get(&self, cell: IVec3) -> Option<u32> {
+        match self {
+            CellIndex::Dense { min, dims, lists } => {
+                // in i64: a far point's cell may sit at the ends of the i32 range
+                let q = cell.as_i64vec3() - min.as_i64vec3();
+                let d = dims.as_i64vec3();
+                if q.cmplt(I64Vec3::ZERO).any() || q.cmpge(d).any() {
+                    return None;
+                }
+                let i = lists[((q.z * d.y + q.y) * d.x + q.x) as usize];
+                (i != u32::MAX).then_some(i)
+            }
+            CellIndex::Sparse(map) => map.get(&cell_key(cell)?).copied(),
+        }
+    }
+
+    fn heap_bytes(&self) -> usize {
+        match self {
+            CellIndex::Dense { lists, .. } => vec_bytes(lists),
+            CellIndex::Sparse(map) => map_bytes(map),
+        }
+    }
+}
+
+/// Candidates are checked for domination against this many nearest ones.
+const DOMINATION_REFERENCES: usize = 4;
+
+impl CandidateLists {
+    /// Number of query cells with a list.
+    pub(super) fn list_count(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    /// Total entries of all lists.
+    pub(super) fn entry_count(&self) -> usize {
+        self.voxels.len()
+    }
+
+    /// Heap bytes of the cell index, the lists and the stencil flags.
+    pub(super) fn heap_bytes(&self) -> usize {
+        self.list_of_cell.heap_bytes()
+            + vec_bytes(&self.offsets)
+            + vec_bytes(&self.uniform_stencil)
+            + vec_bytes(&self.voxels)
+    }
+
+    pub(super) fn build(
+        voxels: &[Voxel],
+        voxel_of_cell: &FxHashMap<u64, u32>,
+        grid: Grid,
+        reach: f64,
+    ) -> CandidateLists {
+        let reach_cells = reach / grid.cell_size;
+        let max_coordinate = voxels
+            .iter()
+            .map(|v| v.cell.abs().max_element())
+            .max()
+            .unwrap_or(0) as f64;
+        // Half-size of the cell a query point is taken to lie in, in cells: widened so that f32
+        // rounding (of the point's cell, the voxel centres and the distances, all growing with
+        // the coordinates' magnitude) cannot make a dropped voxel the nearest.
+        let half = 0.5 + 1e-3 + (max_coordinate + reach_cells + 2.0) * 2f64.powi(-18);
+        let rho = 3f64.sqrt() * half;
+        let cap = reach_cells + rho;
+        let offsets = lattice_offsets(cap);
+        let cells = query_cells(voxels, &offsets);
+
+        let lists: Vec<Vec<u32>> = cells
+            .par_iter()
+            .map(|&key| {
+                let search = (&offsets[..], voxel_of_cell, cap, rho);
+                undominated_candidates(cell_of_key(key), search, half)
+            })
+            .collect();
+
+        let mut list_offsets = Vec::with_capacity(lists.len() + 1);
+        list_offsets.push(0u32);
+        let mut flat = Vec::with_capacity(lists.iter().map(Vec::len).sum());
+        for list in &lists {
+            flat.extend_from_slice(list);
+            list_offsets.push(flat.len() as u32);
+        }
+        let list_of_cell = CellIndex::new(&cells, DENSE_FACTOR);
+        let first = |cell: IVec3| {
+            let list = list_of_cell.get(cell)? as usize;
+            (list_offsets[list] < list_offsets[list + 1]).then(|| flat[list_offsets[list] as usize])
+        };
+        let uniform_stencil = cells
+            .par_iter()
+            .map(|&key| stencil_is_uniform(cell_of_key(key), &first, voxels))
+            .collect();
+        let reach = reach as f32;
+        CandidateLists {
+            list_of_cell,
+            offsets: list_offsets,
+            voxels: flat,
+            cell_size: grid.cell_size as f32,
+            inv_cell_size: (1.0 / grid.cell_size) as f32,
+            stop_slack: ((half - 0.5) * grid.cell_size) as f32,
+            reach_squared: reach * reach,
+            uniform_stencil,
+        }
+    }
+
+    /// The voxel of `cell`'s centre when the 8-cell stencil from `cell` is uniform.
+    pub(super) fn uniform_plane(&self, cell: IVec3) -> Option<u32> {
+        let list = self.list_of_cell.get(cell)? as usize;
+        self.uniform_stencil[list].then(|| self.voxels[self.offsets[list] as usize])
+    }
+
+    /// The voxel nearest to the centre of `cell` (a query cell: one within reach of a voxel),
+    /// the first of its candidates: they come sorted by their distance from the centre. Equal
+    /// distances go to the lower (z, y, x) offset, not the lower voxel index as in `nearest`;
+    /// either is a fixed choice per cell.
+    pub(super) fn nearest_to_centre(&self, cell: IVec3) -> Option<u32> {
+        let list = self.list_of_cell.get(cell)? as usize;
+        (self.offsets[list] < self.offsets[list + 1])
+            .then(|| self.voxels[self.offsets[list] as usize])
+    }
+
+    pub(super) fn nearest(&self, voxels: &[Voxel], p: Vec3A) -> Option<NearestVoxel> {
+        if !p.is_finite() {
+            return None;
+        }
+        let cell = (p * self.inv_cell_size).floor();
+        // Cells beyond the packable range are farther than the reach from every voxel.
+        let list = self.list_of_cell.get(cell.as_ivec3())?;
+        let centre = (cell + 0.5) * self.cell_size;
+        let range = self.offsets[list as usize] as usize..self.offsets[list as usize + 1] as usize;
+        let mut best = NearestVoxel {
+            voxel: u32::MAX,
+            distance_squared: f32::INFINITY,
+            candidates_scanned: 0,
+        };
+        // |r - p| >= |r - c| - |p - c|, and candidates come sorted by |r - c|: once that bound
+        // exceeds the best distance, no later candidate can be nearer.
+        let from_centre = p.distance(centre) + self.stop_slack;
+        let mut stop_squared = f32::INFINITY;
+        for &v in &self.voxels[range] {
+            let r = voxels[v as usize].centre;
+            if r.distance_squared(centre) > stop_squared {
+                break;
+            }
+            best.candidates_scanned += 1;
+            let d2 = p.distance_squared(r);
+            if d2 < best.distance_squared || (d2 == best.distance_squared && v < best.voxel) {
+                best.voxel = v;
+                best.distance_squared = d2;
+                stop_squared = (d2.sqrt() + from_centre).powi(2);
+            }
+        }
+        (best.distance_squared <= self.reach_squared).then_some(best)
+    }
+}
+
+/// What the candidate search scans: lattice offsets sorted by length, the voxel of each cell,
+/// the search radius `cap` and the cell's circumradius `rho` (both in cells).
+type Search<'a> = (&'a [(IVec3, i32)], &'a FxHashMap<u64, u32>, f64, f64);
+
+/// The voxels that can be nearest to a point of `cell` (cube of half-size `half` cells), nearest
+/// first: every voxel within `cap` cells (`offsets` sorted by length), and within the first
+/// found's distance + 2 `rho`, less those a nearer one dominates over the whole cell.
+fn undominated_candidates(cell: IVec3, search: Search, half: f64) -> Vec<u32> {
+    let (offsets, voxel_of_cell, cap, rho) = search;
+    let mut found: Vec<(IVec3, u32)> = Vec::new();
+    let mut limit = cap * cap;
+    for &(offset, r2) in offsets {
+        if r2 as f64 > limit {
+            break;
+        }
+        let Some(&v) = cell_key(cell + offset).and_then(|k| voxel_of_cell.get(&k)) else {
+            continue;
+        };
+        if found.is_empty() {
+            limit = limit.min(((r2 as f64).sqrt() + 2.0 * rho).powi(2));
+        }
+        found.push((offset, v));
+    }
+    let references = &found[..found.len().min(DOMINATION_REFERENCES)];
+    found
+        .iter()
+        .filter(|&&(offset, _)| {
+            !references
+                .iter()
+                .any(|&(nearer, _)| dominates(nearer, offset, half))
+        })
+        .map(|&(_, v)| v)
+        .collect()
+}
+
+/// Whether the centres of the 8 query cells from `cell` to +1 on each axis have nearest voxels
+/// (`first`) on one plane.
+fn stencil_is_uniform(
+    cell: IVec3,
+    first: &impl Fn(IVec3) -> Option<u32>,
+    voxels: &[Voxel],
+) -> bool {
+    let Some(own) = first(cell) else {
+        return false;
+    };
+    (1..8).all(|c| {
+        let corner = cell + IVec3::new(c & 1, (c >> 1) & 1, (c >> 2) & 1);
+        first(corner).is_some_and(|v| coplanar(&voxels[v as usize], &voxels[own as usize]))
+    })
+}
+
+/// Whether two voxels' planes are the same plane (up to f32 rounding of their offsets), with
+/// the same sidedness.
+fn coplanar(a: &Voxel, b: &Voxel) -> bool {
+    let offset = |v: &Voxel| v.centre.dot(v.normal) - v.d;
+    let scale = 1e-6 * (1.0 + a.centre.abs().max_element() + b.centre.abs().max_element());
+    a.two_sided == b.two_sided
+        && a.normal.dot(b.normal) > 1.0 - 1e-6
+        && (offset(a) - offset(b)).abs() <= scale
+}
+
+/// Whether the voxel at lattice offset `nearer` is strictly nearer than the one at `farther`
+/// to every point of the cube of half-size `half` around the origin: the difference of
+/// squared distances, linear in the point, is smallest at a corner.
+fn dominates(nearer: IVec3, farther: IVec3, half: f64) -> bool {
+    let w = (farther - nearer).as_dvec3();
+    let gap = farther.as_dvec3().length_squared() - nearer.as_dvec3().length_squared();
+    gap - 2.0 * half * w.abs().element_sum() > 0.0
+}
+
+/// Integer offsets within `radius`, with their squared length, sorted by (length, z, y, x).
+fn lattice_offsets(radius: f64) -> Vec<(IVec3, i32)> {
+    let n = radius.ceil() as i32;
+    let mut offsets = Vec::new();
+    for z in -n..=n {
+        for y in -n..=n {
+            for x in -n..=n {
+                let r2 = x * x + y * y + z * z;
+                if r2 as f64 <= radius * radius {
+                    offsets.push((IVec3::new(x, y, z), r2));
+                }
+            }
+        }
+    }
+    offsets.sort_by_key(|&(o, r2)| (r2, o.z, o.y, o.x));
+    offsets
+}
+
+/// Keys of all cells within the offsets' radius of some voxel, sorted. Voxels come sorted by
+/// cell, so each chunk covers a compact region and deduplicates most of its cells locally.
+fn query_cells(voxels: &[Voxel], offsets: &[(IVec3, i32)]) -> Vec<u64> {
+    let mut keys: Vec<u64> = voxels
+        .par_chunks(256)
+        .flat_map_iter(|chunk| {
+            let mut set = FxHashSet::default();
+            for v in chunk {
+                set.extend(offsets.iter().filter_map(|&(o, _)| cell_key(v.cell + o)));
+            }
+            set.into_iter()
+        })
+        .collect();
+    keys.par_sort_unstable();
+    keys.dedup();
+    keys
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The dense and the hashed cell index answer alike, inside, around and far outside the
+    /// cells' bounds.
+    #[test]
+    fn dense_and_sparse_cell_indices_agree() {
+        let mut keys: Vec<u64> = (0..2000i32)
+            .filter_map(|k| cell_key(IVec3::new(k % 17 - 8, (k / 17) % 13 - 3, k / 221 - 20)))
+            .filter(|key| key % 3 != 0)
+            .collect();
+        keys.sort_unstable();
+        keys.dedup();
+        let dense = CellIndex::new(&keys, 8);
+        let sparse = CellIndex::new(&keys, 0);
+        assert!(matches!(dense, CellIndex::Dense { .. }));
+        assert!(matches!(sparse, CellIndex::Sparse(_)));
+        let mut probes: Vec<IVec3> = Vec::new();
+        for x in -10..10 {
+            for y in -5..12 {
+                for z in -22..-8 {
+                    probes.push(IVec3::new(x, y, z));
+                }
+            }
+        }
+        probes.extend([IVec3::MAX, IVec3::MIN, IVec3::new(i32::MAX, 0, -20)]);
+        let mut found = 0;
+        for c in probes {
+            assert_eq!(dense.get(c), sparse.get(c), "cell {c}");
+            found += dense.get(c).is_some() as usize;
+        }
+        assert!(found > 1000, "{found}");
+    }
+}
