@@ -12,6 +12,7 @@ use super::{set_boundary, shipped_scene, simulate, table};
 use crate::boundary::BoundaryMethod;
 use crate::render::plot::{LinePlot, Series, PALETTE};
 use crate::scene::Scene;
+use crate::sph::resolution::Resolution;
 
 const SCENE: &str = include_str!("../../examples/hydrostatic/scene.toml");
 
@@ -41,9 +42,8 @@ pub fn scene(model: BoundaryMethod, duration: f64, base: &Path) -> Result<Scene>
 pub fn measure(model: BoundaryMethod, duration: f64, dir: &Path) -> Result<Profile> {
     let scene = scene(model, duration, dir)?;
     let res = simulate(&scene, dir)?;
-    let r = scene.simulation.particle_radius;
-    let h = 4.0 * r;
     let rho0 = scene.fluid.density;
+    let Resolution { radius: r, h, .. } = Resolution::new(scene.simulation.particle_radius, rho0);
     let b = scene.wall[0].box_.expect("the tank is a box");
     let n_bins = 6;
     let mut sum = vec![(0.0, 0usize); n_bins];

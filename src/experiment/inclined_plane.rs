@@ -18,6 +18,7 @@ use crate::output::frames::Frame;
 use crate::render::plot::{LinePlot, Series, PALETTE};
 use crate::render::{render_run, FrameSelection, View};
 use crate::scene::Scene;
+use crate::sph::resolution::Resolution;
 
 const SCENE: &str = include_str!("../../examples/inclined_plane/scene.toml");
 
@@ -124,7 +125,7 @@ pub fn measure(ramp: Ramp, model: BoundaryMethod, radius: f64, dir: &Path) -> Re
     let (s, u, n) = (ramp.downhill(), ramp.across(), ramp.normal());
     let b = scene.wall[0].box_.expect("the ramp is a box");
     let (half_len, half_width) = (0.5 * (b.max[0] - b.min[0]), 0.5 * (b.max[1] - b.min[1]));
-    let h = 4.0 * radius;
+    let h = Resolution::new(radius, scene.fluid.density).h;
     let on_face = |f: &Frame| {
         f.particles.iter().all(|p| {
             let x = DVec3::from_array(p.pos.map(f64::from));

@@ -16,6 +16,7 @@ use crate::boundary::BoundaryMethod;
 use crate::output::frames::Frame;
 use crate::render::{render_run, stack_images, FrameSelection, View};
 use crate::scene::Scene;
+use crate::sph::resolution::Resolution;
 
 const SCENE: &str = include_str!("../../examples/mountain/scene.toml");
 const MESH: &str = include_str!("../../examples/mountain/mountain.obj");
@@ -130,7 +131,7 @@ pub fn measure(
     let res = simulate(&scene, dir)?;
     let frame_at =
         |t: f64| &res.frames[((t * FRAME_RATE).round() as usize).min(res.frames.len() - 1)];
-    let band = 2.0 * 4.0 * radius; // two kernel radii
+    let band = 2.0 * Resolution::new(radius, 1000.0).h; // two kernel radii
     let on = TIMES
         .iter()
         .filter(|&&t| t <= duration + 1e-9)

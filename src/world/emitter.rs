@@ -4,6 +4,7 @@ use glam::{DVec3, Vec3A};
 
 use crate::scene::EmitterSpec;
 use crate::solver::Solver;
+use crate::sph::resolution::Resolution;
 
 /// A round jet of fresh particles (SPEC sec. 11 `[[emitter]]`).
 #[derive(Clone, Debug)]
@@ -15,6 +16,8 @@ pub struct Emitter {
     pub end: f64,
     /// Lattice points of the jet's disk (spacing 2r), relative to `position`.
     disk: Vec<Vec3A>,
+    /// The particle spacing 2r: a layer is emitted each time the last one has moved this far.
+    spacing: f32,
     /// Distance the last emitted layer has travelled since it was emitted.
     travelled: f32,
 }
@@ -25,7 +28,7 @@ impl Emitter {
         if time < self.start || time - dt as f64 >= self.end {
             return 0;
         }
-        let spacing = 2.0 * solver.params.radius;
+        let spacing = self.spacing;
         self.travelled += self.speed * dt;
         let mut emitted = 0;
         while self.travelled >= spacing {
@@ -40,13 +43,12 @@ impl Emitter {
         emitted
     }
 
-    /// The jet of `spec` for particles of radius `r`: its disk filled with a square lattice of
-    /// spacing 2r.
-    pub fn new(e: &EmitterSpec, r: f64) -> Emitter {
+    /// The jet of `e`: its disk filled with a square lattice of the particle spacing.
+    pub fn new(e: &EmitterSpec, res: &Resolution) -> Emitter {
         let dir = DVec3::from_array(e.direction).normalize();
         let u = dir.any_orthonormal_vector();
         let w = dir.cross(u);
-        let spacing = 2.0 * r;
+        let spacing = res.spacing;
         let n = (e.radius / spacing).floor() as i64;
         let mut disk = Vec::new();
         for i in -n..=n {
@@ -64,6 +66,7 @@ impl Emitter {
             start: e.start,
             end: e.end,
             disk,
+            spacing: spacing as f32,
             travelled: 0.0,
         }
     }

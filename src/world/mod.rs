@@ -79,7 +79,7 @@ impl Simulation {
         let emitters = scene
             .emitter
             .iter()
-            .map(|e| Emitter::new(e, res.radius))
+            .map(|e| Emitter::new(e, &res))
             .collect();
         Ok(Simulation {
             solver: Solver::new(params, particles, walls, Box::new(Wcsph::default())),
