@@ -8,6 +8,10 @@
 //! the sum is the winding number of a closed mesh. A ray through a shared edge or vertex is
 //! counted once: every triangle tests its projection with the same edge functions (computed from
 //! the edge's endpoints in one canonical order) and one tie rule, as a rasterizer does.
+//!
+//! [`InsideTest::inside_by_parity`] counts the same crossings without their signs (odd = inside),
+//! so it does not trust the triangles' orientation: the independent count of particles inside
+//! walls uses it.
 
 use glam::{DVec2, DVec3};
 
@@ -95,17 +99,37 @@ impl InsideTest {
     /// Winding number of the mesh about `p`: 1 inside a closed outward-oriented mesh, 0
     /// outside (a point exactly on the surface may get either).
     pub fn winding_number(&self, p: DVec3) -> i32 {
+        self.hits(p).sum()
+    }
+
+    /// Whether `p` is inside the closed surface by ray-crossing parity: an odd number of
+    /// crossings of the upward ray. Unlike [`InsideTest::winding_number`] it ignores which way
+    /// the triangles face, so it holds for a mesh turned inside out too: the independent judge
+    /// of "inside a wall" that does not share the orientation the rest of the code relies on.
+    /// A crossing is found with the same edge functions and tie rule, which do not depend on
+    /// the orientation either, so a ray through a shared edge or vertex still counts once.
+    pub fn inside_by_parity(&self, p: DVec3) -> bool {
+        self.hits(p).filter(|&h| h != 0).count() % 2 == 1
+    }
+
+    /// The crossing (+1 up-facing, -1 down-facing, 0 none) of each triangle whose footprint
+    /// cell holds `p`.
+    fn hits(&self, p: DVec3) -> impl Iterator<Item = i32> + '_ {
         let q = p.truncate();
         let rel = (q - self.origin) / self.cell;
-        if rel.min_element() < 0.0 || rel.x >= self.dims[0] as f64 || rel.y >= self.dims[1] as f64 {
-            return 0; // outside the footprint: the ray meets nothing
-        }
-        let [i, j] = self.cell_of(q);
-        let c = j * self.dims[0] + i;
-        self.triangles[self.offsets[c] as usize..self.offsets[c + 1] as usize]
+        // outside the footprint the ray meets nothing
+        let outside =
+            rel.min_element() < 0.0 || rel.x >= self.dims[0] as f64 || rel.y >= self.dims[1] as f64;
+        let range = if outside {
+            0..0
+        } else {
+            let [i, j] = self.cell_of(q);
+            let c = j * self.dims[0] + i;
+            self.offsets[c] as usize..self.offsets[c + 1] as usize
+        };
+        self.triangles[range]
             .iter()
-            .map(|&t| crossing(&self.corners[t as usize], p))
-            .sum()
+            .map(move |&t| crossing(&self.corners[t as usize], p))
     }
 }
 
@@ -157,5 +181,110 @@ fn crossing(c: &[DVec3; 3], p: DVec3) -> i32 {
         orientation as i32
     } else {
         0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A UV sphere of radius `r` about the origin, normals out.
+    pub(crate) fn sphere(r: f64, rings: u32, segments: u32) -> TriMesh {
+        let mut vertices = vec![DVec3::new(0.0, 0.0, r), DVec3::new(0.0, 0.0, -r)];
+        for i in 1..rings {
+            let theta = std::f64::consts::PI * i as f64 / rings as f64;
+            for j in 0..segments {
+                let phi = std::f64::consts::TAU * j as f64 / segments as f64;
+                vertices.push(
+                    r * DVec3::new(
+                        theta.sin() * phi.cos(),
+                        theta.sin() * phi.sin(),
+                        theta.cos(),
+                    ),
+                );
+            }
+        }
+        let ring = |i: u32, j: u32| 2 + (i - 1) * segments + j % segments;
+        let mut triangles = Vec::new();
+        for j in 0..segments {
+            triangles.push([0, ring(1, j), ring(1, j + 1)]);
+            triangles.push([1, ring(rings - 1, j + 1), ring(rings - 1, j)]);
+            for i in 1..rings - 1 {
+                let (a, b) = (ring(i, j), ring(i, j + 1));
+                let (c, d) = (ring(i + 1, j), ring(i + 1, j + 1));
+                triangles.push([a, c, d]);
+                triangles.push([a, d, b]);
+            }
+        }
+        TriMesh {
+            vertices,
+            triangles,
+        }
+    }
+
+    /// Points on a lattice that runs through the cube's vertices, edges and face diagonals
+    /// (rays through shared edges and vertices), plus points off it.
+    fn probe_points() -> Vec<DVec3> {
+        let mut points = Vec::new();
+        for i in -2..=6 {
+            for j in -2..=6 {
+                for k in [-1.0, 0.5, 1.5, 3.0] {
+                    points.push(DVec3::new(i as f64 * 0.25, j as f64 * 0.25, k));
+                    points.push(DVec3::new(i as f64 * 0.25 + 0.1, j as f64 * 0.3, k));
+                }
+            }
+        }
+        points
+    }
+
+    #[test]
+    fn parity_agrees_with_the_winding_number_and_ignores_orientation() {
+        let cube = TriMesh::from_box(DVec3::ZERO, DVec3::ONE);
+        let mut reversed = cube.clone();
+        reversed.invert();
+        let (test, test_reversed) = (InsideTest::new(&cube), InsideTest::new(&reversed));
+        let mut inside = 0;
+        for p in probe_points() {
+            let w = test.winding_number(p);
+            assert!(w == 0 || w == 1, "{p}: {w}");
+            assert_eq!(test.inside_by_parity(p), w == 1, "{p}");
+            // The reversed cube has winding number -1 inside, but parity still says inside.
+            assert_eq!(test_reversed.winding_number(p), -w, "{p}");
+            assert_eq!(test_reversed.inside_by_parity(p), w == 1, "{p}");
+            inside += w;
+        }
+        assert!(inside > 20, "{inside} probes inside");
+    }
+
+    #[test]
+    fn parity_matches_the_analytic_sphere_for_random_points() {
+        use rand::{Rng, SeedableRng};
+        let r = 1.0;
+        let mesh = sphere(r, 24, 48);
+        let mut reversed = mesh.clone();
+        reversed.invert();
+        let (test, test_reversed) = (InsideTest::new(&mesh), InsideTest::new(&reversed));
+        // The polyhedron lies inside the sphere, within 1 - cos(pi / 24) of its surface; skip
+        // points in that band.
+        let band = 1.0 - (std::f64::consts::PI / 24.0).cos();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        let mut checked = 0;
+        for _ in 0..4000 {
+            let p = DVec3::new(
+                rng.random_range(-1.3..1.3),
+                rng.random_range(-1.3..1.3),
+                rng.random_range(-1.3..1.3),
+            );
+            let d = p.length();
+            if (r - band - 1e-9..=r + 1e-9).contains(&d) {
+                continue;
+            }
+            let expected = d < r;
+            assert_eq!(test.inside_by_parity(p), expected, "{p}");
+            assert_eq!(test_reversed.inside_by_parity(p), expected, "{p}");
+            assert_eq!(test.winding_number(p) == 1, expected, "{p}");
+            checked += 1;
+        }
+        assert!(checked > 3000);
     }
 }

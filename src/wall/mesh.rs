@@ -190,6 +190,50 @@ impl TriMesh {
         }
     }
 
+    /// Signed volume enclosed by the triangles: the sum of det(a, b, c) / 6 over all triangles
+    /// (taken about the bounding-box centre, which does not change it for a closed mesh but
+    /// keeps the products small). Positive for a closed mesh whose normals point out, negative
+    /// for one turned inside out; meaningless for an open mesh.
+    pub fn signed_volume(&self) -> f64 {
+        let (lo, hi) = self.bounds();
+        let o = 0.5 * (lo + hi);
+        (0..self.triangles.len() as u32)
+            .map(|t| {
+                let [a, b, c] = self.corners(t).map(|v| v - o);
+                a.dot(b.cross(c))
+            })
+            .sum::<f64>()
+            / 6.0
+    }
+
+    /// True when every edge is used by exactly two triangles that traverse it in opposite
+    /// directions (closed and consistently oriented; indices must be in range).
+    pub fn is_closed_and_oriented(&self) -> bool {
+        let mut directed: FxHashMap<[u32; 2], u32> = FxHashMap::default();
+        for tri in &self.triangles {
+            for j in 0..3 {
+                *directed.entry([tri[j], tri[(j + 1) % 3]]).or_insert(0) += 1;
+            }
+        }
+        directed
+            .iter()
+            .all(|(&[a, b], &n)| n == 1 && directed.get(&[b, a]) == Some(&1))
+    }
+
+    /// Turns a closed, consistently oriented mesh whose signed volume is negative (inside out:
+    /// every normal points into the solid) the right way out by flipping every triangle, so the
+    /// normals point out of the enclosed volume as the rest of the crate assumes. Returns
+    /// whether it flipped. Open or inconsistent meshes are left alone (their side is not
+    /// defined by a volume). The sign is the whole mesh's: a solid with a cavity keeps its
+    /// inward-facing cavity, but of two disjoint solids only the larger decides.
+    pub fn orient_outward(&mut self) -> bool {
+        let flip = self.is_closed_and_oriented() && self.signed_volume() < 0.0;
+        if flip {
+            self.invert();
+        }
+        flip
+    }
+
     /// Axis-aligned bounds of all vertices; `(+inf, -inf)` for a mesh without vertices.
     pub fn bounds(&self) -> (DVec3, DVec3) {
         self.vertices
@@ -463,5 +507,48 @@ mod tests {
         let mut mesh = TriMesh::from_box(DVec3::ZERO, DVec3::ONE);
         mesh.transform(-1.0, DVec3::ZERO, DVec3::ZERO);
         assert!((mesh.winding_number(DVec3::splat(-0.5)) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn an_inside_out_closed_mesh_is_detected_and_flipped() {
+        let cube = TriMesh::from_box(DVec3::ZERO, DVec3::new(2.0, 3.0, 4.0));
+        assert!((cube.signed_volume() - 24.0).abs() < 1e-9);
+        assert!(cube.is_closed_and_oriented());
+        let mut reversed = cube.clone();
+        reversed.invert();
+        assert!((reversed.signed_volume() + 24.0).abs() < 1e-9);
+        // The topology check cannot see it: the reversed cube is consistently oriented.
+        crate::wall::topology::Topology::build(&reversed, "reversed").unwrap();
+        let centre = DVec3::new(1.0, 1.5, 2.0);
+        assert!((reversed.winding_number(centre) + 1.0).abs() < 1e-12);
+        assert!(reversed.orient_outward());
+        assert_eq!(reversed, cube);
+        assert!((reversed.winding_number(centre) - 1.0).abs() < 1e-12);
+        // Right way out already: nothing to do.
+        assert!(!reversed.orient_outward());
+        assert_eq!(reversed, cube);
+        // Far from the origin the volume is as exact (it is taken about the box centre).
+        let mut far = TriMesh::from_box(DVec3::splat(1e6), DVec3::splat(1e6 + 1.0));
+        far.invert();
+        assert!((far.signed_volume() + 1.0).abs() < 1e-6);
+        assert!(far.orient_outward());
+    }
+
+    #[test]
+    fn open_or_inconsistent_meshes_are_not_flipped() {
+        // The cube without its last triangle: open, its "volume" is meaningless.
+        let mut open = TriMesh::from_box(DVec3::ZERO, DVec3::ONE);
+        open.invert();
+        open.triangles.pop();
+        assert!(!open.is_closed_and_oriented());
+        let before = open.clone();
+        assert!(!open.orient_outward());
+        assert_eq!(open, before);
+        // One triangle reversed: closed but inconsistent.
+        let mut mixed = TriMesh::from_box(DVec3::ZERO, DVec3::ONE);
+        mixed.invert();
+        mixed.triangles[0].swap(1, 2);
+        assert!(!mixed.is_closed_and_oriented());
+        assert!(!mixed.orient_outward());
     }
 }
