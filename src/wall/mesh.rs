@@ -2,8 +2,6 @@
 //! winding number used as the independent inside/outside test (SPEC sec. 6, 8).
 
 use std::f64::consts::PI;
-use std::fs::File;
-use std::io::BufReader;
 use std::path::Path;
 
 use glam::{DMat3, DVec3};
@@ -17,28 +15,34 @@ pub struct TriMesh {
     pub triangles: Vec<[u32; 3]>,
 }
 
-/// Why a mesh cannot be used as a wall. Every message starts with the file (or a label such as
-/// "box wall") and names the first offending element. Indices are 0-based positions in the
-/// loaded mesh (after OBJ/STL vertex welding), so coordinates are printed too.
+/// Why a mesh cannot be used as a wall. Every message is one line that starts with the file (or
+/// a label such as "box wall") and names the first offending element. Indices are 0-based
+/// positions in the loaded mesh (after OBJ/STL vertex welding), so coordinates are printed too;
+/// a loader's own errors number elements as they stand in the file instead, and say so.
 #[derive(Debug, thiserror::Error)]
 pub enum MeshError {
-    #[error("{label}: cannot read: {source}")]
+    /// The OS error is part of the message and deliberately not a `source`: callers print the
+    /// whole chain of causes, which would repeat it.
+    #[error("{label}: cannot read: {error}")]
     Io {
         label: String,
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
-    #[error("{label}: cannot parse: {message}")]
+    /// `message` names the format and the problem, e.g. "binary STL truncated: ...".
+    #[error("{label}: {message}")]
     Parse { label: String, message: String },
     #[error("{label}: unsupported format ({reason})")]
     UnsupportedFormat { label: String, reason: String },
     #[error("{label}: mesh has no triangles")]
     Empty { label: String },
-    #[error("{label}: vertex {vertex} has a {what} coordinate")]
+    /// `vertex` says which vertex, e.g. "vertex 3" or, from a loader, "OBJ vertex 4 (counting
+    /// from 0 in file order; line 5, `f` index 5)".
+    #[error("{label}: {vertex} is {what}: {}", fmt_point(*.at))]
     NonFiniteVertex {
         label: String,
-        vertex: u32,
+        vertex: String,
         what: &'static str,
+        at: DVec3,
     },
     #[error(
         "{label}: triangle {triangle} refers to vertex {index}, but the mesh has \
@@ -122,10 +126,10 @@ impl TriMesh {
             .extension()
             .and_then(|e| e.to_str())
             .map(str::to_ascii_lowercase);
-        let mesh = match extension.as_deref() {
-            Some("obj") => load_obj(path, &label)?,
-            Some("stl") => load_stl(path, &label)?,
-            Some("ply") => load_ply(path, &label)?,
+        let loader = match extension.as_deref() {
+            Some("obj") => load_obj,
+            Some("stl") => load_stl,
+            Some("ply") => load_ply,
             _ => {
                 return Err(MeshError::UnsupportedFormat {
                     label,
@@ -133,6 +137,11 @@ impl TriMesh {
                 })
             }
         };
+        let bytes = std::fs::read(path).map_err(|error| MeshError::Io {
+            label: label.clone(),
+            error,
+        })?;
+        let mesh = loader(&bytes, &label)?;
         mesh.validate(&label)?;
         Ok(mesh)
     }
@@ -284,11 +293,7 @@ impl TriMesh {
             .enumerate()
             .find(|(_, v)| !v.is_finite())
         {
-            return Err(MeshError::NonFiniteVertex {
-                label: label(),
-                vertex: i as u32,
-                what: if v.is_nan() { "NaN" } else { "infinite" },
-            });
+            return Err(non_finite(label(), format!("vertex {i}"), *v));
         }
         for (t, tri) in self.triangles.iter().enumerate() {
             if let Some(&index) = tri.iter().find(|&&i| i as usize >= self.vertices.len()) {
@@ -346,15 +351,6 @@ fn welded(corner_triangles: impl Iterator<Item = [DVec3; 3]>) -> TriMesh {
     mesh
 }
 
-fn open(path: &Path, label: &str) -> Result<BufReader<File>, MeshError> {
-    File::open(path)
-        .map(BufReader::new)
-        .map_err(|source| MeshError::Io {
-            label: label.to_string(),
-            source,
-        })
-}
-
 fn parse_error(label: &str, message: impl std::fmt::Display) -> MeshError {
     MeshError::Parse {
         label: label.to_string(),
@@ -362,21 +358,123 @@ fn parse_error(label: &str, message: impl std::fmt::Display) -> MeshError {
     }
 }
 
-fn load_obj(path: &Path, label: &str) -> Result<TriMesh, MeshError> {
-    let mut reader = open(path, label)?;
+fn non_finite(label: String, vertex: String, at: DVec3) -> MeshError {
+    let what = if at.is_nan() { "NaN" } else { "infinite" };
+    MeshError::NonFiniteVertex {
+        label,
+        vertex,
+        what,
+        at,
+    }
+}
+
+/// A line of a text file for an error message: lossy UTF-8, at most 60 characters, quoted with
+/// escapes so that it stays on one line.
+fn quote_line(line: &[u8]) -> String {
+    let text = String::from_utf8_lossy(line);
+    let text = text.trim();
+    let mut short: String = text.chars().take(60).collect();
+    if short.len() < text.len() {
+        short.push_str("...");
+    }
+    format!("{short:?}")
+}
+
+/// The file's lines as byte slices without their line ends.
+fn lines(bytes: &[u8]) -> impl Iterator<Item = &[u8]> {
+    bytes
+        .split(|&b| b == b'\n')
+        .map(|l| l.strip_suffix(b"\r").unwrap_or(l))
+}
+
+const OBJ_OPTIONS: tobj::LoadOptions = tobj::LoadOptions {
     // Positions only: `single_index: false` keeps one vertex per position even where the file
     // gives it several normals or texture coordinates.
-    let options = tobj::LoadOptions {
-        triangulate: true,
-        single_index: false,
-        ignore_points: true,
-        ignore_lines: true,
-    };
+    triangulate: true,
+    single_index: false,
+    ignore_points: true,
+    ignore_lines: true,
+};
+
+fn parse_obj(bytes: &[u8]) -> tobj::LoadResult {
     // Materials are irrelevant to a wall; a missing .mtl must not fail the load.
-    let (models, _materials) = tobj::load_obj_buf(&mut reader, &options, |_| {
+    tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &OBJ_OPTIONS, |_| {
         Err(tobj::LoadError::OpenFileFailed)
     })
-    .map_err(|e| parse_error(label, e))?;
+}
+
+/// tobj's error, with the line it stopped at. tobj reads line by line and gives up at the first
+/// bad one, but does not say which: the shortest prefix of whole lines that fails is found by
+/// bisection (only when the whole file failed, so a good file is parsed once).
+fn obj_error(bytes: &[u8], label: &str, error: tobj::LoadError) -> MeshError {
+    let what = match error {
+        // Reading from memory, the only read error is a line that is not UTF-8.
+        tobj::LoadError::ReadError => None,
+        e => Some(e.to_string()),
+    };
+    let ends: Vec<usize> = bytes
+        .iter()
+        .enumerate()
+        .filter(|(_, &b)| b == b'\n')
+        .map(|(i, _)| i + 1)
+        .chain((bytes.last() != Some(&b'\n')).then_some(bytes.len()))
+        .collect();
+    // Invariant: the first `lo` lines parse, the first `hi` lines do not.
+    let (mut lo, mut hi) = (0, ends.len());
+    if hi == 0 || parse_obj(bytes).is_ok() {
+        let what = what.unwrap_or_else(|| "not UTF-8 text".into());
+        return parse_error(label, format!("OBJ parse error: {what}"));
+    }
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if parse_obj(&bytes[..ends[mid - 1]]).is_ok() {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let start = if hi == 1 { 0 } else { ends[hi - 2] };
+    let problem = match what {
+        Some(what) => format!("{what}: {}", quote_line(&bytes[start..ends[hi - 1]])),
+        None => "not UTF-8 text".into(),
+    };
+    parse_error(label, format!("OBJ parse error at line {hi}: {problem}"))
+}
+
+/// A non-finite `v` line, numbered as in the file (tobj renumbers vertices by first use and
+/// drops unused ones, so its numbering cannot be shown to the user).
+fn check_obj_vertices(bytes: &[u8], label: &str) -> Result<(), MeshError> {
+    let mut vertex = 0usize;
+    for (l, line) in lines(bytes).enumerate() {
+        let text = String::from_utf8_lossy(line);
+        let mut words = text.split_whitespace();
+        if words.next() != Some("v") {
+            continue;
+        }
+        // tobj reads coordinates as f32: 1e39 is infinite there, as it is here.
+        let xyz: Vec<f32> = words.take(3).filter_map(|w| w.parse().ok()).collect();
+        if let [x, y, z] = xyz[..] {
+            let p = DVec3::new(x as f64, y as f64, z as f64);
+            if !p.is_finite() {
+                return Err(non_finite(
+                    label.to_string(),
+                    format!(
+                        "OBJ vertex {vertex} (counting from 0 in file order; line {}, `f` index {})",
+                        l + 1,
+                        vertex + 1
+                    ),
+                    p,
+                ));
+            }
+        }
+        vertex += 1;
+    }
+    Ok(())
+}
+
+fn load_obj(bytes: &[u8], label: &str) -> Result<TriMesh, MeshError> {
+    let (models, _materials) = parse_obj(bytes).map_err(|e| obj_error(bytes, label, e))?;
+    check_obj_vertices(bytes, label)?;
     let corners = models.iter().flat_map(|model| {
         let mesh = &model.mesh;
         let position = |i: u32| {
@@ -394,28 +492,167 @@ fn load_obj(path: &Path, label: &str) -> Result<TriMesh, MeshError> {
     Ok(welded(corners))
 }
 
-fn load_stl(path: &Path, label: &str) -> Result<TriMesh, MeshError> {
-    let mut reader = open(path, label)?;
-    let triangles = stl_io::create_stl_reader(&mut reader)
-        .and_then(|stl| stl.collect::<Result<Vec<_>, _>>())
-        .map_err(|e| parse_error(label, e))?;
+/// Binary STL: an 80-byte header, a u32 triangle count, 50 bytes per triangle.
+const STL_HEADER: usize = 84;
+const STL_TRIANGLE: usize = 50;
+
+/// ASCII or binary. A file is binary when its size is exactly what its count field announces
+/// (many binary exporters start the header with "solid" too), else ASCII when it starts with
+/// "solid", else binary; the size of a binary file is checked before it is parsed.
+fn load_stl(bytes: &[u8], label: &str) -> Result<TriMesh, MeshError> {
+    let count = bytes
+        .get(80..STL_HEADER)
+        .map(|c| u32::from_le_bytes(c.try_into().unwrap()) as usize);
+    let binary_size = count.map(|n| STL_HEADER as u64 + STL_TRIANGLE as u64 * n as u64);
+    let exact_binary = binary_size == Some(bytes.len() as u64);
+    let triangles = if !exact_binary && bytes.starts_with(b"solid") {
+        read_ascii_stl(bytes, label, binary_size)?
+    } else {
+        let Some(count) = count else {
+            return Err(parse_error(
+                label,
+                format!(
+                    "binary STL truncated: {} bytes, shorter than the {STL_HEADER}-byte header",
+                    bytes.len()
+                ),
+            ));
+        };
+        let holds = (bytes.len() - STL_HEADER) / STL_TRIANGLE;
+        if holds < count {
+            return Err(parse_error(
+                label,
+                format!("binary STL truncated: header says {count} triangles, file holds {holds}"),
+            ));
+        }
+        if !exact_binary {
+            return Err(parse_error(
+                label,
+                format!(
+                    "binary STL has {} bytes after its {count} triangles (header says \
+                     {count}; a binary STL of {count} triangles has {} bytes)",
+                    bytes.len() - STL_HEADER - STL_TRIANGLE * count,
+                    binary_size.unwrap_or(0)
+                ),
+            ));
+        }
+        // stl_io takes a file whose first line starts with "solid " for ASCII: blank the
+        // header (it carries no geometry) so a binary file whose header says "solid" is read
+        // as binary.
+        let mut data = std::io::Cursor::new(
+            [&[0u8; 80][..], &bytes[80..]].concat(), // a copy, like stl_io's own reading
+        );
+        stl_io::create_stl_reader(&mut data)
+            .and_then(|stl| stl.collect::<Result<Vec<_>, _>>())
+            .map_err(|e| parse_error(label, format!("binary STL parse error: {e}")))?
+    };
     let to_dvec3 = |v: stl_io::Vertex| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
+    for (t, triangle) in triangles.iter().enumerate() {
+        for (k, &v) in triangle.vertices.iter().enumerate() {
+            let p = to_dvec3(v);
+            if !p.is_finite() {
+                return Err(non_finite(
+                    label.to_string(),
+                    format!("STL triangle {t} (counting from 0 in file order) corner {k}"),
+                    p,
+                ));
+            }
+        }
+    }
     Ok(welded(
         triangles.into_iter().map(|t| t.vertices.map(to_dvec3)),
     ))
 }
 
-fn load_ply(path: &Path, label: &str) -> Result<TriMesh, MeshError> {
+/// ASCII STL through stl_io, which names the problem but not where: the facet it failed in is
+/// counted here.
+fn read_ascii_stl(
+    bytes: &[u8],
+    label: &str,
+    binary_size: Option<u64>,
+) -> Result<Vec<stl_io::Triangle>, MeshError> {
+    let fail = |what: String| parse_error(label, format!("ASCII STL parse error {what}"));
+    if let Err(e) = std::str::from_utf8(bytes) {
+        let line = bytes[..e.valid_up_to()]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count()
+            + 1;
+        // Most likely a binary STL whose header starts with "solid" and whose size is wrong.
+        let binary = binary_size.map_or(String::new(), |size| {
+            format!(
+                "; if it is a binary STL, it is {} bytes where its header's triangle count \
+                 needs {size}",
+                bytes.len()
+            )
+        });
+        return Err(fail(format!("at line {line}: not UTF-8 text{binary}")));
+    }
+    // stl_io wants "solid NAME"; a bare "solid" line is common and harmless.
+    let first_line_end = bytes
+        .iter()
+        .position(|&b| b == b'\n')
+        .unwrap_or(bytes.len());
+    let patched;
+    let bytes = if bytes[..first_line_end].trim_ascii() == b"solid" {
+        patched = [b"solid x", &bytes[first_line_end..]].concat();
+        &patched[..]
+    } else {
+        bytes
+    };
+    let mut data = std::io::Cursor::new(bytes);
+    let mut reader =
+        stl_io::create_stl_reader(&mut data).map_err(|e| fail(format!("at the start: {e}")))?;
+    let mut triangles = Vec::new();
+    for next in &mut reader {
+        match next {
+            Ok(t) => triangles.push(t),
+            Err(e) => {
+                return Err(fail(format!(
+                    "in facet {} (counting from 0): {}",
+                    triangles.len(),
+                    one_line(&e.to_string())
+                )))
+            }
+        }
+    }
+    Ok(triangles)
+}
+
+/// Joins a multi-line message into one line.
+fn one_line(message: &str) -> String {
+    message
+        .lines()
+        .map(|l| {
+            let l = l.trim();
+            let l = l.strip_prefix("Error: ").unwrap_or(l);
+            l.strip_suffix('.').unwrap_or(l)
+        })
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+fn load_ply(bytes: &[u8], label: &str) -> Result<TriMesh, MeshError> {
     use ply_rs_bw::parser::Parser;
     use ply_rs_bw::ply::{DefaultElement, Property};
 
-    let mut reader = open(path, label)?;
+    if !bytes.starts_with(b"ply") {
+        return Err(parse_error(
+            label,
+            "PLY parse error: the file does not start with \"ply\" (not a PLY file)",
+        ));
+    }
     let ply = Parser::<DefaultElement>::new()
-        .read_ply(&mut reader)
-        .map_err(|e| parse_error(label, e))?;
+        .read_ply(&mut std::io::Cursor::new(bytes))
+        .map_err(|e| {
+            parse_error(
+                label,
+                format!("PLY parse error: {}", one_line(&e.to_string())),
+            )
+        })?;
     let unsupported = |reason: String| MeshError::UnsupportedFormat {
         label: label.to_string(),
-        reason,
+        reason: format!("PLY {reason}"),
     };
     let scalar = |element: &DefaultElement, key: &str| match element.get(key) {
         Some(Property::Double(v)) => Some(*v),
@@ -425,13 +662,20 @@ fn load_ply(path: &Path, label: &str) -> Result<TriMesh, MeshError> {
     let vertex_elements = ply
         .payload
         .get("vertex")
-        .ok_or_else(|| unsupported("no \"vertex\" element".into()))?;
+        .ok_or_else(|| unsupported("has no \"vertex\" element".into()))?;
     let vertices = vertex_elements
         .iter()
         .enumerate()
         .map(
             |(i, v)| match (scalar(v, "x"), scalar(v, "y"), scalar(v, "z")) {
-                (Some(x), Some(y), Some(z)) => Ok(DVec3::new(x, y, z)),
+                (Some(x), Some(y), Some(z)) if DVec3::new(x, y, z).is_finite() => {
+                    Ok(DVec3::new(x, y, z))
+                }
+                (Some(x), Some(y), Some(z)) => Err(non_finite(
+                    label.to_string(),
+                    format!("PLY vertex {i} (counting from 0 in file order)"),
+                    DVec3::new(x, y, z),
+                )),
                 _ => Err(unsupported(format!(
                     "vertex {i} lacks scalar x, y and z properties"
                 ))),
@@ -441,7 +685,7 @@ fn load_ply(path: &Path, label: &str) -> Result<TriMesh, MeshError> {
     let faces = ply
         .payload
         .get("face")
-        .ok_or_else(|| unsupported("no \"face\" element".into()))?;
+        .ok_or_else(|| unsupported("has no \"face\" element".into()))?;
     let mut triangles = Vec::with_capacity(faces.len());
     for (f, face) in faces.iter().enumerate() {
         let indices = face
@@ -456,7 +700,7 @@ fn load_ply(path: &Path, label: &str) -> Result<TriMesh, MeshError> {
         if indices.len() < 3 {
             return Err(parse_error(
                 label,
-                format!("face {f} has {} vertices, fewer than 3", indices.len()),
+                format!("PLY face {f} has {} vertices, fewer than 3", indices.len()),
             ));
         }
         triangles.extend((1..indices.len() - 1).map(|i| [indices[0], indices[i], indices[i + 1]]));
@@ -550,5 +794,167 @@ mod tests {
         mixed.triangles[0].swap(1, 2);
         assert!(!mixed.is_closed_and_oriented());
         assert!(!mixed.orient_outward());
+    }
+
+    /// Writes `bytes` to a file named `name` in a fresh directory and loads it.
+    fn load_bytes(name: &str, bytes: &[u8]) -> Result<TriMesh, MeshError> {
+        let dir = std::env::temp_dir().join(format!("polywall_mesh_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        TriMesh::load(&path)
+    }
+
+    fn message(name: &str, bytes: &[u8]) -> String {
+        let message = load_bytes(name, bytes).unwrap_err().to_string();
+        assert_eq!(message.lines().count(), 1, "{message}");
+        assert!(message.contains(name), "{message}");
+        message
+    }
+
+    fn binary_stl(count: u32, triangles: &[[[f32; 3]; 3]]) -> Vec<u8> {
+        let mut b = vec![0u8; 80];
+        b.extend(count.to_le_bytes());
+        for t in triangles {
+            b.extend([0f32, 0.0, 1.0].iter().flat_map(|f| f.to_le_bytes()));
+            b.extend(t.iter().flatten().flat_map(|f| f.to_le_bytes()));
+            b.extend([0u8, 0]);
+        }
+        b
+    }
+
+    const TRIANGLE: [[f32; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+
+    #[test]
+    fn loader_errors_are_one_line_with_the_file_format_and_problem() {
+        let m = message("trunc.stl", &binary_stl(12, &[TRIANGLE; 3]));
+        assert!(
+            m.ends_with("trunc.stl: binary STL truncated: header says 12 triangles, file holds 3"),
+            "{m}"
+        );
+        let m = message("tiny.stl", &[7u8; 37]);
+        assert!(m.contains("binary STL truncated: 37 bytes"), "{m}");
+        let mut long = binary_stl(1, &[TRIANGLE; 2]);
+        long.truncate(long.len() - 10);
+        let m = message("long.stl", &long);
+        assert!(
+            m.contains("binary STL has 40 bytes after its 1 triangles"),
+            "{m}"
+        );
+        let mut nan = TRIANGLE;
+        nan[2][1] = f32::NAN;
+        let m = message("nan.stl", &binary_stl(2, &[TRIANGLE, nan]));
+        assert!(
+            m.ends_with(
+                "STL triangle 1 (counting from 0 in file order) corner 2 is NaN: (0, NaN, 0)"
+            ),
+            "{m}"
+        );
+        let m = message(
+            "ascii.stl",
+            b"solid\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 zero\n",
+        );
+        assert!(
+            m.contains("ASCII STL parse error in facet 0 (counting from 0): invalid float"),
+            "{m}"
+        );
+        let mut solid_binary =
+            binary_stl(1, &[[[0.0, 0.0, 1e-3], [1.0, 0.5, 0.0], [0.2, 1.0, 0.0]]]);
+        solid_binary[..6].copy_from_slice(b"solid ");
+        solid_binary[12] = 0xff;
+        let m = message("solid.stl", &solid_binary[..solid_binary.len() - 1]);
+        assert!(
+            m.contains(
+                "ASCII STL parse error at line 1: not UTF-8 text; if it is a binary STL, \
+                 it is 133 bytes where its header's triangle count needs 134"
+            ),
+            "{m}"
+        );
+
+        let m = message("garbage.obj", &[0xff, 0xfe, 0x00, 0x81, b'\n', 0x90]);
+        assert!(
+            m.ends_with("garbage.obj: OBJ parse error at line 1: not UTF-8 text"),
+            "{m}"
+        );
+        let m = message(
+            "wall.obj",
+            b"v 0 0 0\nv 1 0 0\n# c\nv 0 1 0\n\nv 1 x 0\nf 1 2 3\n",
+        );
+        assert!(
+            m.ends_with("wall.obj: OBJ parse error at line 6: position parse error: \"v 1 x 0\""),
+            "{m}"
+        );
+        let m = message("face.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\n");
+        assert!(
+            m.contains("OBJ parse error at line 5: face vertex index out of bounds"),
+            "{m}"
+        );
+        // Vertex 1 duplicates vertex 0, so welding would have numbered the NaN 3.
+        let m = message(
+            "mesh.obj",
+            b"v 0 0 0\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 0 1\nf 1 3 4\nf 3 4 5\n",
+        );
+        assert!(
+            m.ends_with(
+                "mesh.obj: OBJ vertex 4 (counting from 0 in file order; line 5, `f` index 5) \
+                 is NaN: (NaN, 0, 1)"
+            ),
+            "{m}"
+        );
+        let m = message("huge.obj", b"v 0 0 0\nv 1e39 0 0\nv 0 1 0\nf 1 2 3\n");
+        assert!(
+            m.contains("OBJ vertex 1") && m.contains("is infinite: (inf, 0, 0)"),
+            "{m}"
+        );
+
+        let header = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n\
+                      property float y\nproperty float z\nelement face 1\n\
+                      property list uchar int vertex_indices\nend_header\n";
+        let m = message("short.ply", &[header.as_bytes(), &[0u8; 20]].concat());
+        assert!(
+            m.contains("short.ply: PLY parse error: ") && m.contains("end of file"),
+            "{m}"
+        );
+        let m = message("random.ply", &[0x93u8; 64]);
+        assert!(
+            m.contains("PLY parse error: the file does not start with \"ply\""),
+            "{m}"
+        );
+        let mut nan_ply = header.as_bytes().to_vec();
+        for f in [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, f32::NAN, 1.0, 0.0] {
+            nan_ply.extend(f.to_le_bytes());
+        }
+        nan_ply.push(3);
+        for i in 0i32..3 {
+            nan_ply.extend(i.to_le_bytes());
+        }
+        let m = message("nan.ply", &nan_ply);
+        assert!(
+            m.ends_with("PLY vertex 2 (counting from 0 in file order) is NaN: (NaN, 1, 0)"),
+            "{m}"
+        );
+
+        // The OS error once, not twice (callers print the chain of causes).
+        let missing = std::env::temp_dir().join("polywall_no_such_mesh.obj");
+        let error = TriMesh::load(&missing).unwrap_err();
+        assert!(std::error::Error::source(&error).is_none());
+        let m = error.to_string();
+        assert_eq!(m.matches("os error").count(), 1, "{m}");
+        assert!(
+            m.contains("polywall_no_such_mesh.obj: cannot read: "),
+            "{m}"
+        );
+    }
+
+    #[test]
+    fn a_binary_stl_whose_header_starts_with_solid_loads() {
+        let quad = [
+            [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]],
+            [[0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]],
+        ];
+        let mut stl = binary_stl(2, &quad);
+        stl[..11].copy_from_slice(b"solid quad ");
+        let mesh = load_bytes("quad.stl", &stl).unwrap();
+        assert_eq!((mesh.vertices.len(), mesh.triangles.len()), (4, 2));
     }
 }
