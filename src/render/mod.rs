@@ -58,7 +58,8 @@ impl View {
 
 /// A run directory opened for rendering: frame files, wall meshes and poses, fixed camera.
 pub struct RunImages {
-    frames: Vec<PathBuf>,
+    /// The readable frames as (frame number, file), by increasing number.
+    frames: Vec<(usize, PathBuf)>,
     walls: WallsJson,
     meshes: Vec<TriMesh>,
     /// Per wall, per triangle: which of its sides (a b, b c, c a) are creases worth a line
@@ -76,17 +77,53 @@ const BAR_ROOM: f32 = 130.0;
 const MARGIN: f32 = 24.0;
 
 impl RunImages {
+    /// Opens a run directory. Frames are `frames/frame_<number>.ply`, ordered by that number
+    /// (not by name: frame_100000 follows frame_99999). A frame file that cannot be read (a
+    /// run stopped while writing it, say) is left out with a warning on stderr, as is a `.ply`
+    /// whose name carries no frame number; the run fails only when no frame is readable.
     pub fn open(run_dir: &Path) -> Result<RunImages> {
         let frames_dir = run_dir.join("frames");
-        let mut frames: Vec<PathBuf> = std::fs::read_dir(&frames_dir)
-            .with_context(|| format!("{}: not a run directory", run_dir.display()))?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|e| e == "ply"))
-            .collect();
+        let mut frames: Vec<(usize, PathBuf)> = Vec::new();
+        let entries = std::fs::read_dir(&frames_dir)
+            .with_context(|| format!("{}: not a run directory", run_dir.display()))?;
+        for path in entries.filter_map(|e| e.ok().map(|e| e.path())) {
+            if path.extension().is_none_or(|e| e != "ply") {
+                continue;
+            }
+            match frame_number(&path) {
+                Some(n) => frames.push((n, path)),
+                None => eprintln!(
+                    "warning: skipping {}: not named frame_<number>.ply",
+                    path.display()
+                ),
+            }
+        }
         frames.sort();
         if frames.is_empty() {
             bail!("{}: no frames", frames_dir.display());
         }
+        // Every frame is read once here (for the colour scale), so a bad one is found now.
+        let mut max_speed = 1e-3f32;
+        let mut first = None;
+        frames.retain(|(_, path)| match read_frame(path) {
+            Ok(frame) => {
+                max_speed = max_speed.max(speed_percentile(&frame, 0.99));
+                first.get_or_insert(frame);
+                true
+            }
+            Err(e) => {
+                let causes: Vec<String> = e.chain().map(|c| c.to_string()).collect();
+                eprintln!(
+                    "warning: skipping {}: {}",
+                    path.display(),
+                    causes.join(": ")
+                );
+                false
+            }
+        });
+        let Some(first) = first else {
+            bail!("{}: no readable frames", frames_dir.display());
+        };
         let json_path = run_dir.join("walls.json");
         let walls: WallsJson = serde_json::from_str(
             &std::fs::read_to_string(&json_path)
@@ -108,7 +145,6 @@ impl RunImages {
                     .collect())
             })
             .collect::<Result<Vec<_>>>()?;
-        let first = read_frame(&frames[0])?;
         let mut lo = DVec3::INFINITY;
         let mut hi = DVec3::NEG_INFINITY;
         for p in &first.particles {
@@ -120,10 +156,6 @@ impl RunImages {
             let (a, b) = m.bounds();
             lo = lo.min(a);
             hi = hi.max(b);
-        }
-        let mut max_speed = 1e-3f32;
-        for f in &frames {
-            max_speed = max_speed.max(speed_percentile(&read_frame(f)?, 0.99));
         }
         Ok(RunImages {
             radius: lattice_radius(&first),
@@ -151,20 +183,42 @@ impl RunImages {
         self.frames.len()
     }
 
-    /// Renders frame `index` seen from `view` into `path`.
-    pub fn render(&self, index: usize, view: View, path: &Path) -> Result<()> {
-        let frame_path = self
-            .frames
-            .get(index)
-            .with_context(|| format!("no frame {index} (the run has {})", self.frames.len()))?;
-        let frame = read_frame(frame_path)?;
-        let pixmap = self.draw(&frame, index, view)?;
+    /// The numbers of the readable frames, in increasing order.
+    pub fn frame_numbers(&self) -> Vec<usize> {
+        self.frames.iter().map(|&(n, _)| n).collect()
+    }
+
+    /// Renders frame number `number` (as in `frame_<number>.ply`) seen from `view` into `path`.
+    pub fn render(&self, number: usize, view: View, path: &Path) -> Result<()> {
+        let Ok(k) = self.frames.binary_search_by_key(&number, |&(n, _)| n) else {
+            let (lo, hi) = (self.frames[0].0, self.frames[self.frames.len() - 1].0);
+            bail!(
+                "no frame {number} (the run has {} readable frames, numbered {lo} to {hi})",
+                self.frames.len()
+            );
+        };
+        let frame = read_frame(&self.frames[k].1)?;
+        let pixmap = self.draw(&frame, number, view)?;
         pixmap
             .save_png(path)
             .with_context(|| format!("cannot write {}", path.display()))
     }
 
-    fn draw(&self, frame: &Frame, index: usize, view: View) -> Result<Pixmap> {
+    /// Wall `w`'s pose at frame number `number`: the walls.json record with that frame index
+    /// (identity if there is none).
+    fn pose(&self, number: usize, w: usize) -> (DQuat, DVec3) {
+        let record = self.walls.frames.iter().find(|f| f.frame == number);
+        record
+            .and_then(|f| f.transforms.get(w))
+            .map_or((DQuat::IDENTITY, DVec3::ZERO), |t| {
+                (
+                    DQuat::from_array(t.rotation).normalize(),
+                    DVec3::from_array(t.translation),
+                )
+            })
+    }
+
+    fn draw(&self, frame: &Frame, number: usize, view: View) -> Result<Pixmap> {
         let camera = Camera::fit(self.bounds, view);
         let mut pixmap = Pixmap::new(camera.width, camera.height).context("image too large")?;
         pixmap.fill(Color::from_rgba8(250, 250, 252, 255));
@@ -175,16 +229,9 @@ impl RunImages {
             let x = DVec3::from_array(p.pos.map(f64::from));
             items.push((camera.depth(x), Item::Particle(i)));
         }
-        let transforms = self.walls.frames.iter().find(|f| f.frame == index);
         let mut placed = Vec::new();
         for (w, mesh) in self.meshes.iter().enumerate() {
-            let pose = transforms.and_then(|f| f.transforms.get(w));
-            let (rot, shift) = pose.map_or((DQuat::IDENTITY, DVec3::ZERO), |t| {
-                (
-                    DQuat::from_array(t.rotation).normalize(),
-                    DVec3::from_array(t.translation),
-                )
-            });
+            let (rot, shift) = self.pose(number, w);
             let vertices: Vec<DVec3> = mesh.vertices.iter().map(|&v| rot * v + shift).collect();
             let kind = self.walls.walls[w].kind.as_str();
             for (t, tri) in mesh.triangles.iter().enumerate() {
@@ -466,15 +513,29 @@ fn lattice_radius(frame: &Frame) -> f64 {
     0.5 * nearest[nearest.len() / 2]
 }
 
-/// Which frames to render.
+/// Which frames to render, by frame number (the N of `frame_N.ply`).
 pub enum FrameSelection {
     One(usize),
+    /// The readable frame with the highest number.
     Last,
+    /// Every readable frame.
     All,
 }
 
-/// Renders the selected frames of `run_dir` into `out_dir` as `<view>_NNNNN.png`; returns the
-/// files written.
+/// The frame number in a frame file's name: the digits after the last `_` of the stem
+/// (`frame_00042.ply` -> 42).
+fn frame_number(path: &Path) -> Option<usize> {
+    let stem = path.file_stem()?.to_str()?;
+    let digits = stem.rsplit('_').next()?;
+    if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    digits.parse().ok()
+}
+
+/// Renders the selected frames of `run_dir` into `out_dir` as `<view>_NNNNN.png`, NNNNN the
+/// frame number (at least 5 digits); returns the files written. Unreadable frames are skipped
+/// with a warning (see [`RunImages::open`]).
 pub fn render_run(
     run_dir: &Path,
     selection: FrameSelection,
@@ -484,10 +545,11 @@ pub fn render_run(
     let run = RunImages::open(run_dir)?;
     std::fs::create_dir_all(out_dir)
         .with_context(|| format!("cannot create {}", out_dir.display()))?;
+    let numbers = run.frame_numbers();
     let frames: Vec<usize> = match selection {
         FrameSelection::One(n) => vec![n],
-        FrameSelection::Last => vec![run.frame_count() - 1],
-        FrameSelection::All => (0..run.frame_count()).collect(),
+        FrameSelection::Last => numbers.last().copied().into_iter().collect(),
+        FrameSelection::All => numbers,
     };
     frames
         .into_iter()
