@@ -186,6 +186,9 @@ fn run_scene(
         frame_rate: scene.simulation.frame_rate,
         progress: !quiet,
     };
+    for w in &sim.warnings {
+        eprintln!("warning: {w}");
+    }
     if !quiet {
         eprintln!(
             "{} particles ({} dropped inside or against walls), h = {} m, c = {:.1} m/s, {} wall(s), {} thread(s)",

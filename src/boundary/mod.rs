@@ -219,14 +219,15 @@ impl Wall {
         }
     }
 
-    /// Whether `p` (body frame) is inside the wall material, by the winding number of the
-    /// original mesh along a ray (`wall::inside`): independent of the discrete boundary, so
-    /// tests can use it as the judge. A shell has no inside.
+    /// Whether `p` (body frame) is inside the wall material, by the ray-crossing parity of the
+    /// original mesh (`wall::inside`): independent of the discrete boundary and of the
+    /// triangles' orientation, so the summary and the tests can use it as the judge. A shell
+    /// has no inside.
     pub fn contains(&self, p: Vec3A) -> bool {
-        let w = self.inside.winding_number(p.as_dvec3());
+        let inside_mesh = self.inside.inside_by_parity(p.as_dvec3());
         match self.kind {
-            WallKind::Solid => w > 0,
-            WallKind::Container => w <= 0,
+            WallKind::Solid => inside_mesh,
+            WallKind::Container => !inside_mesh,
             WallKind::Shell => false,
         }
     }

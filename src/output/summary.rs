@@ -27,7 +27,7 @@ pub struct Summary {
     pub max_density_error: f64,
     pub mean_density_error: f64,
     /// Largest number of particles found inside a solid or container wall in any frame, by the
-    /// winding number of the original mesh (along a ray, `wall::inside`).
+    /// ray-crossing parity of the original mesh (along a ray, `wall::inside`).
     pub particles_inside_walls: usize,
     pub frames: usize,
     pub particles_dropped_at_start: usize,

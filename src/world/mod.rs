@@ -27,6 +27,8 @@ pub struct Simulation {
     pub dropped_at_start: usize,
     /// Particles removed so far because they left `domain`.
     pub removed_outside: usize,
+    /// What the set-up corrected and the user should know, one line each.
+    pub warnings: Vec<String>,
 }
 
 fn v3(a: [f64; 3]) -> DVec3 {
@@ -38,7 +40,8 @@ impl Simulation {
         let sim = &scene.simulation;
         let res = Resolution::new(sim.particle_radius, scene.fluid.density);
         // Walls first: the fluid lattice is cut against them.
-        let walls = walls::build_walls(scene, &res)?;
+        let mut warnings = Vec::new();
+        let walls = walls::build_walls(scene, &res, &mut warnings)?;
         let wall_gap = match sim.wall_gap {
             // r: particle centres half a spacing from the wall, as in the lattice itself
             Auto::Auto => res.radius,
@@ -88,6 +91,7 @@ impl Simulation {
             domain,
             dropped_at_start: dropped,
             removed_outside: 0,
+            warnings,
         })
     }
 

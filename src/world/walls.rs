@@ -18,21 +18,41 @@ fn v3(a: [f64; 3]) -> DVec3 {
     DVec3::from_array(a)
 }
 
-/// Every wall of `scene`, in order.
-pub fn build_walls(scene: &Scene, res: &Resolution) -> Result<Vec<Wall>> {
+/// Every wall of `scene`, in order; `warnings` collects what the user should know (one line
+/// each, naming the file).
+pub fn build_walls(
+    scene: &Scene,
+    res: &Resolution,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<Wall>> {
     scene
         .wall
         .iter()
         .enumerate()
-        .map(|(i, w)| build_wall(scene, i, w, res))
+        .map(|(i, w)| build_wall(scene, i, w, res, warnings))
         .collect()
 }
 
-fn build_wall(scene: &Scene, i: usize, w: &WallSpec, res: &Resolution) -> Result<Wall> {
+fn build_wall(
+    scene: &Scene,
+    i: usize,
+    w: &WallSpec,
+    res: &Resolution,
+    warnings: &mut Vec<String>,
+) -> Result<Wall> {
     let (mut mesh, label, default_kind) = match (&w.mesh, &w.box_) {
         (Some(path), _) => {
             let full = scene.resolve(path);
-            let mesh = TriMesh::load(&full)?;
+            let mut mesh = TriMesh::load(&full)?;
+            // Mirrored CAD and STL exports come inside out: the kind decides the fluid's side
+            // only once the normals point out of the enclosed volume.
+            if mesh.orient_outward() {
+                warnings.push(format!(
+                    "{}: closed mesh was inside out (negative signed volume); flipped every \
+                     triangle so its normals point out",
+                    full.display()
+                ));
+            }
             (mesh, full.display().to_string(), None)
         }
         (None, Some(b)) => (
