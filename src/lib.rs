@@ -13,6 +13,7 @@ pub mod grid;
 pub mod io;
 pub mod kernels;
 pub mod motion;
+pub mod output;
 pub mod particle_wall;
 pub mod render;
 pub mod run;
