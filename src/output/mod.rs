@@ -7,4 +7,6 @@
 //! run loop, `render` and the tests can all feed them.
 pub mod fields;
 pub mod pose;
+pub mod pvd;
 pub mod up_axis;
+pub mod vtk;
