@@ -5,6 +5,7 @@
 //!
 //! Nothing here knows the solver's types: every writer takes plain slices (`fields`), so the
 //! run loop, `render` and the tests can all feed them.
+pub mod bgeo;
 pub mod fields;
 pub mod pose;
 pub mod pvd;
