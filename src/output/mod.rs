@@ -9,5 +9,6 @@ pub mod bgeo;
 pub mod fields;
 pub mod pose;
 pub mod pvd;
+pub mod surface;
 pub mod up_axis;
 pub mod vtk;
