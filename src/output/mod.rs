@@ -1,6 +1,19 @@
 //! What a run writes: PLY frames ([`frames`]), the wall meshes and their per-frame poses
-//! ([`walls`]) and `summary.json` ([`summary`]).
+//! ([`walls`]), `summary.json` ([`summary`]), VTK XML for ParaView ([`vtk`], with `.pvd`
+//! collections from [`pvd`]), Houdini's classic binary geometry ([`bgeo`]), surface
+//! reconstruction of the fluid with splashsurf ([`surface`]), rigid posing of wall meshes per
+//! frame ([`pose`]) and the Z-up / Y-up choice every new writer takes ([`up_axis`]).
+//!
+//! The format writers take plain slices ([`fields`]), not the solver's types, so the run loop,
+//! `render` and the tests can all feed them.
 
+pub mod bgeo;
+pub mod fields;
 pub mod frames;
+pub mod pose;
+pub mod pvd;
 pub mod summary;
+pub mod surface;
+pub mod up_axis;
+pub mod vtk;
 pub mod walls;
