@@ -8,6 +8,8 @@ use clap::{Parser, Subcommand};
 
 use polywall::bench::{run_bench, BenchOptions};
 use polywall::experiment::{run_experiment, Experiment};
+use polywall::output::run_surfaces::{surface_run, SurfaceSelection};
+use polywall::output::up_axis::UpAxis;
 use polywall::render::{render_run, FrameSelection, View};
 use polywall::run::{run, RunOptions};
 use polywall::scene::Scene;
@@ -77,6 +79,24 @@ enum Command {
         #[arg(long, value_enum, default_value = "side")]
         view: View,
         /// Where the PNGs go (default: RUN_DIR/render).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Reconstruct the fluid's surface from a run's PLY frames (splashsurf), with the velocity
+    /// on its vertices: DIR/surface_NNNNN.{vtu,obj,ply} and DIR/surface.pvd.
+    Surface {
+        /// A run's output directory (with frames/ and summary.json).
+        run_dir: PathBuf,
+        /// The frame to rebuild (default: the last).
+        #[arg(long, conflicts_with = "all")]
+        frame: Option<usize>,
+        /// Rebuild every frame.
+        #[arg(long)]
+        all: bool,
+        /// Up axis of the files written: z (as simulated) or y (Blender, Houdini).
+        #[arg(long, default_value = "z")]
+        up: UpAxis,
+        /// Where the meshes go (default: RUN_DIR/surface).
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -150,6 +170,28 @@ fn real_main() -> Result<()> {
             println!("{} image(s) in {}", written.len(), out.display());
             Ok(())
         }
+        Command::Surface {
+            run_dir,
+            frame,
+            all,
+            up,
+            out,
+        } => {
+            let out = out.unwrap_or_else(|| run_dir.join("surface"));
+            let selection = SurfaceSelection { frame, all };
+            for s in surface_run(&run_dir, &selection, &out, up)? {
+                let files: Vec<String> = s.files.iter().map(|f| f.display().to_string()).collect();
+                println!(
+                    "frame {} (t = {:.4} s): {} vertices, {} triangles -> {}",
+                    s.frame,
+                    s.time,
+                    s.vertices,
+                    s.triangles,
+                    files.join(", ")
+                );
+            }
+            Ok(())
+        }
         Command::Experiment { name, out } => {
             let out = out.unwrap_or_else(|| {
                 let value = clap::ValueEnum::to_possible_value(&name).expect("no skipped variants");
@@ -185,6 +227,7 @@ fn run_scene(
         duration: duration.unwrap_or(scene.simulation.duration),
         frame_rate: scene.simulation.frame_rate,
         progress: !quiet,
+        series: scene.output.series(),
     };
     for w in &sim.warnings {
         eprintln!("warning: {w}");

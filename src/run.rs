@@ -10,6 +10,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::output::frames::write_frame;
+use crate::output::series::{FrameFormat, FrameSeries, SeriesOptions};
 use crate::output::summary::{FrameStats, Summary};
 use crate::output::walls::WallsJson;
 use crate::world::Simulation;
@@ -20,22 +21,31 @@ pub struct RunOptions {
     pub frame_rate: f64,
     /// Show progress on stderr (a bar on a terminal, plain lines otherwise).
     pub progress: bool,
+    /// The formats beyond PLY, the surface and the up axis (`[output]`).
+    pub series: SeriesOptions,
 }
 
-/// Everything written per frame: the PLY frame, the walls' poses and the frame statistics.
+/// Everything written per frame: the PLY frame, the other formats, the walls' poses and the
+/// frame statistics.
 struct FrameOutput {
     frames_dir: PathBuf,
+    ply: bool,
+    series: FrameSeries,
     walls_json: WallsJson,
     stats: FrameStats,
 }
 
 impl FrameOutput {
-    fn new(sim: &Simulation, out_dir: &Path) -> Result<FrameOutput> {
+    fn new(sim: &Simulation, out_dir: &Path, series: &SeriesOptions) -> Result<FrameOutput> {
         let frames_dir = out_dir.join("frames");
         std::fs::create_dir_all(&frames_dir)
             .with_context(|| format!("cannot create {}", frames_dir.display()))?;
+        let prm = &sim.solver.params;
+        let fluid = (prm.radius, prm.rho0);
         Ok(FrameOutput {
             frames_dir,
+            ply: series.formats.contains(&FrameFormat::Ply),
+            series: FrameSeries::new(out_dir, &sim.solver.walls, series.clone(), fluid)?,
             walls_json: WallsJson::export_meshes(out_dir, &sim.solver.walls)?,
             stats: FrameStats::default(),
         })
@@ -43,8 +53,12 @@ impl FrameOutput {
 
     fn write(&mut self, sim: &Simulation, frame: usize) -> Result<()> {
         let time = sim.solver.time;
-        let path = self.frames_dir.join(format!("frame_{frame:05}.ply"));
-        write_frame(&path, &sim.solver.particles, time)?;
+        if self.ply {
+            let path = self.frames_dir.join(format!("frame_{frame:05}.ply"));
+            write_frame(&path, &sim.solver.particles, time)?;
+        }
+        let (particles, walls) = (&sim.solver.particles, &sim.solver.walls);
+        self.series.write(frame, time, particles, walls)?;
         self.walls_json.record(frame, time, &sim.solver.walls);
         self.stats.record(sim);
         Ok(())
@@ -53,7 +67,7 @@ impl FrameOutput {
 
 pub fn run(sim: &mut Simulation, opts: &RunOptions) -> Result<Summary> {
     let start = Instant::now();
-    let mut output = FrameOutput::new(sim, &opts.out_dir)?;
+    let mut output = FrameOutput::new(sim, &opts.out_dir, &opts.series)?;
     let mut particle_steps = 0u64;
     output.write(sim, 0)?;
     let progress = Progress::new(opts.progress, opts.duration);

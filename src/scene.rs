@@ -8,6 +8,8 @@ use serde::de::{self, Deserializer, Visitor};
 use serde::Deserialize;
 
 use crate::boundary::{BoundaryMethod, Slip};
+use crate::output::series::{FrameFormat, SeriesOptions};
+use crate::output::up_axis::UpAxis;
 use crate::sph::params::{PressureTerms, WallDensity};
 
 /// A number, or the string "auto" (the default) meaning "derive it from the scene".
@@ -219,11 +221,33 @@ fn half() -> f64 {
 #[serde(deny_unknown_fields, default)]
 pub struct OutputSpec {
     pub dir: PathBuf,
+    /// Per-frame file formats.
+    pub formats: Vec<FrameFormat>,
+    /// Also reconstruct the fluid's surface at every frame.
+    pub surface: bool,
+    /// Up axis of the VTK, bgeo, surface and posed-wall files (PLY frames stay Z-up).
+    pub up: UpAxis,
 }
 
 impl Default for OutputSpec {
     fn default() -> Self {
-        Self { dir: "out".into() }
+        Self {
+            dir: "out".into(),
+            formats: vec![FrameFormat::Ply, FrameFormat::Vtk],
+            surface: false,
+            up: UpAxis::Z,
+        }
+    }
+}
+
+impl OutputSpec {
+    /// The series options of the formats beyond PLY.
+    pub fn series(&self) -> SeriesOptions {
+        SeriesOptions {
+            formats: self.formats.clone(),
+            surface: self.surface,
+            up: self.up,
+        }
     }
 }
 
@@ -338,6 +362,11 @@ impl Scene {
         }
         for (i, e) in self.emitter.iter().enumerate() {
             check_emitter(&format!("emitter[{i}]"), e)?;
+        }
+        if self.output.formats.is_empty() {
+            return Err(
+                "output.formats is empty: name at least one of \"ply\", \"vtk\", \"bgeo\"".into(),
+            );
         }
         if self.fluid_block.is_empty() && self.emitter.is_empty() {
             return Err("the scene has no fluid: add a [[fluid_block]] or an [[emitter]]".into());

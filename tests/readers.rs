@@ -7,9 +7,10 @@
 //! and sets it). Without it they print that they were skipped and pass; with it set to a
 //! Python that fails, they fail.
 
+mod common;
+
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::PathBuf;
 
 use glam::Vec3A;
 use polywall::output::bgeo::write_particles_bgeo;
@@ -22,37 +23,6 @@ use polywall::output::surface::{
 use polywall::output::up_axis::UpAxis;
 use polywall::output::vtk::{write_mesh_vtu, write_particles_vtu};
 use serde_json::Value;
-
-fn python() -> Option<PathBuf> {
-    match std::env::var_os("POLYWALL_PYTHON") {
-        Some(p) if !p.is_empty() => Some(PathBuf::from(p)),
-        _ => {
-            println!("skipped: POLYWALL_PYTHON is not set (.ci/run sets it to a Python with vtk)");
-            None
-        }
-    }
-}
-
-fn script(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/python")
-        .join(name)
-}
-
-/// Runs a Python reader and parses its JSON output; any failure fails the test.
-fn run_reader(py: &Path, args: &[&str]) -> Value {
-    let out = Command::new(py)
-        .args(args)
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run {}: {e}", py.display()));
-    assert!(
-        out.status.success(),
-        "{} {args:?} failed:\n{}",
-        py.display(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("reader prints JSON")
-}
 
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("polywall_readers_{}_{name}", std::process::id()));
@@ -130,16 +100,16 @@ fn expect_array<'a>(arrays: &'a Value, name: &str, vtk_type: &str, components: u
 
 #[test]
 fn particles_vtu_read_by_vtk_has_every_field() {
-    let Some(py) = python() else { return };
+    let Some(py) = common::python() else { return };
     let s = Synthetic::new();
     let dir = temp_dir("vtu");
     for up in [UpAxis::Z, UpAxis::Y] {
         let path = dir.join(format!("frame_{up:?}.vtu"));
         write_particles_vtu(&path, &s.fields(), up).unwrap();
-        let d = run_reader(
+        let d = common::run_reader(
             &py,
             &[
-                script("vtk_dump.py").to_str().unwrap(),
+                common::script("vtk_dump.py").to_str().unwrap(),
                 "vtu",
                 path.to_str().unwrap(),
             ],
@@ -186,7 +156,7 @@ fn tetra() -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
 
 #[test]
 fn posed_wall_series_read_by_vtk_with_its_collection() {
-    let Some(py) = python() else { return };
+    let Some(py) = common::python() else { return };
     let dir = temp_dir("walls");
     std::fs::create_dir_all(dir.join("walls")).unwrap();
     let (verts, tris) = tetra();
@@ -211,10 +181,10 @@ fn posed_wall_series_read_by_vtk_with_its_collection() {
     }
     for (_, file, posed) in &expected {
         let path = dir.join(file);
-        let d = run_reader(
+        let d = common::run_reader(
             &py,
             &[
-                script("vtk_dump.py").to_str().unwrap(),
+                common::script("vtk_dump.py").to_str().unwrap(),
                 "vtu",
                 path.to_str().unwrap(),
             ],
@@ -231,10 +201,10 @@ fn posed_wall_series_read_by_vtk_with_its_collection() {
         let cells: Vec<[u32; 3]> = serde_json::from_value(d["cells"].clone()).unwrap();
         assert_eq!(cells, tris);
     }
-    let d = run_reader(
+    let d = common::run_reader(
         &py,
         &[
-            script("vtk_dump.py").to_str().unwrap(),
+            common::script("vtk_dump.py").to_str().unwrap(),
             "pvd",
             dir.join("walls.pvd").to_str().unwrap(),
         ],
@@ -256,16 +226,16 @@ fn posed_wall_series_read_by_vtk_with_its_collection() {
 
 #[test]
 fn bgeo_read_by_an_independent_reader_has_every_attribute() {
-    let Some(py) = python() else { return };
+    let Some(py) = common::python() else { return };
     let s = Synthetic::new();
     let dir = temp_dir("bgeo");
     for (name, up) in [("plain.bgeo", UpAxis::Z), ("zipped.bgeo.gz", UpAxis::Y)] {
         let path = dir.join(name);
         write_particles_bgeo(&path, &s.fields(), up).unwrap();
-        let d = run_reader(
+        let d = common::run_reader(
             &py,
             &[
-                script("bgeo_reader.py").to_str().unwrap(),
+                common::script("bgeo_reader.py").to_str().unwrap(),
                 path.to_str().unwrap(),
             ],
         );
@@ -430,12 +400,12 @@ fn surface_of_a_particle_block_is_closed_and_holds_its_volume() {
         "{header}"
     );
     assert!(header.contains("property float velocity_x"), "{header}");
-    if let Some(py) = python() {
+    if let Some(py) = common::python() {
         let path = dir.join("surface_00000.vtu");
-        let d = run_reader(
+        let d = common::run_reader(
             &py,
             &[
-                script("vtk_dump.py").to_str().unwrap(),
+                common::script("vtk_dump.py").to_str().unwrap(),
                 "vtu",
                 path.to_str().unwrap(),
             ],

@@ -63,6 +63,7 @@ pub fn simulate(scene: &Scene, dir: &Path) -> Result<RunResult> {
         duration: scene.simulation.duration,
         frame_rate: scene.simulation.frame_rate,
         progress: false,
+        series: scene.output.series(),
     };
     let summary = run(&mut sim, &opts).with_context(|| format!("run in {}", dir.display()))?;
     let frames = (0..summary.frames)

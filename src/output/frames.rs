@@ -2,7 +2,7 @@
 //! read (SPEC sec. 11), one vertex element with float32 x y z vx vy vz rho p and uint32 id.
 
 use std::io::{BufWriter, Read, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
@@ -101,6 +101,29 @@ pub fn read_frame(path: &Path) -> Result<Frame> {
         })
         .collect();
     Ok(Frame { time, particles })
+}
+
+/// The frame number in a frame file's name: the digits after the last `_` of the stem
+/// (`frame_00042.ply` -> 42).
+pub fn frame_number(path: &Path) -> Option<usize> {
+    let stem = path.file_stem()?.to_str()?;
+    let digits = stem.rsplit('_').next()?;
+    if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    digits.parse().ok()
+}
+
+/// The PLY frames of `frames_dir` with their numbers, ordered by number.
+pub fn numbered_frames(frames_dir: &Path) -> Result<Vec<(usize, PathBuf)>> {
+    let mut frames: Vec<(usize, PathBuf)> = std::fs::read_dir(frames_dir)
+        .with_context(|| format!("cannot read {}", frames_dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "ply"))
+        .filter_map(|p| frame_number(&p).map(|n| (n, p)))
+        .collect();
+    frames.sort();
+    Ok(frames)
 }
 
 #[cfg(test)]

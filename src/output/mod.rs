@@ -2,7 +2,8 @@
 //! ([`walls`]), `summary.json` ([`summary`]), VTK XML for ParaView ([`vtk`], with `.pvd`
 //! collections from [`pvd`]), Houdini's classic binary geometry ([`bgeo`]), surface
 //! reconstruction of the fluid with splashsurf ([`surface`]), rigid posing of wall meshes per
-//! frame ([`pose`]) and the Z-up / Y-up choice every new writer takes ([`up_axis`]).
+//! frame ([`pose`]) and the Z-up / Y-up choice every new writer takes ([`up_axis`]); [`series`]
+//! writes a run's frames in the formats `[output]` asks for.
 //!
 //! The format writers take plain slices ([`fields`]), not the solver's types, so the run loop,
 //! `render` and the tests can all feed them.
@@ -12,6 +13,8 @@ pub mod fields;
 pub mod frames;
 pub mod pose;
 pub mod pvd;
+pub mod run_surfaces;
+pub mod series;
 pub mod summary;
 pub mod surface;
 pub mod up_axis;

@@ -37,6 +37,10 @@ pub struct Summary {
     /// Motions stopped by the exact segment test against the mesh.
     pub guard_crossing_corrections: u64,
     pub speed_of_sound: f64,
+    /// Particle radius r and rest density rho0, so that `polywall surface` can rebuild the
+    /// run's surfaces without its scene.
+    pub particle_radius: f64,
+    pub rest_density: f64,
     pub seconds_per_phase: PhaseTimes,
     pub walls: Vec<WallSummary>,
 }
@@ -110,6 +114,8 @@ impl Summary {
             guard_plane_corrections: solver.guard_hits.plane,
             guard_crossing_corrections: solver.guard_hits.crossing,
             speed_of_sound: solver.params.sound_speed as f64,
+            particle_radius: sim.resolution.radius,
+            rest_density: solver.params.rho0 as f64,
             seconds_per_phase: solver.timings,
             walls: solver
                 .walls

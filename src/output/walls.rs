@@ -103,7 +103,7 @@ impl WallsJson {
 
 /// The part of a wall label usable in a file name: the mesh file's stem (or the label), with
 /// anything but ASCII letters, digits, '-' and '_' replaced by '_'.
-fn file_label(label: &str) -> String {
+pub(crate) fn file_label(label: &str) -> String {
     let stem = Path::new(label)
         .file_stem()
         .and_then(|s| s.to_str())

@@ -3,6 +3,9 @@
 #![allow(dead_code)] // each test binary uses a different subset
 
 use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use serde_json::Value;
 
 use glam::{DVec3, Vec3A};
 use polywall::scene::Scene;
@@ -55,4 +58,37 @@ pub fn segment_crosses_triangle(a: DVec3, b: DVec3, tri: [DVec3; 3]) -> bool {
         let (p, q) = (tri[k], tri[(k + 1) % 3]);
         (q - p).cross(x - p).dot(n) >= 0.0
     })
+}
+
+/// The Python with the `vtk` package that `.ci/run` makes (`POLYWALL_PYTHON`); `None`, with a
+/// line saying the reader checks are skipped, on a machine without it.
+pub fn python() -> Option<PathBuf> {
+    match std::env::var_os("POLYWALL_PYTHON") {
+        Some(p) if !p.is_empty() => Some(PathBuf::from(p)),
+        _ => {
+            println!("skipped: POLYWALL_PYTHON is not set (.ci/run sets it to a Python with vtk)");
+            None
+        }
+    }
+}
+
+pub fn script(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/python")
+        .join(name)
+}
+
+/// Runs a Python reader and parses its JSON output; any failure fails the test.
+pub fn run_reader(py: &Path, args: &[&str]) -> Value {
+    let out = Command::new(py)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {}: {e}", py.display()));
+    assert!(
+        out.status.success(),
+        "{} {args:?} failed:\n{}",
+        py.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("reader prints JSON")
 }
