@@ -1,13 +1,19 @@
 //! The `polywall` command line.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
+
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
+use signal_hook::consts::{SIGINT, SIGTERM};
+use signal_hook::flag;
 
 use polywall::bench::{run_bench, BenchOptions};
 use polywall::experiment::{run_experiment, Experiment};
+use polywall::output::run_record::RunStatus;
 use polywall::output::run_surfaces::{surface_run, SurfaceSelection};
 use polywall::output::up_axis::UpAxis;
 use polywall::render::{render_run, FrameSelection, View};
@@ -26,25 +32,35 @@ struct Cli {
     command: Command,
 }
 
+#[derive(clap::Args)]
+struct RunArgs {
+    /// Scene file (.toml, or .json with the same structure).
+    scene: PathBuf,
+    /// Output directory (default: the scene's [output] dir, relative to the scene file).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Simulated seconds (overrides [simulation] duration).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Worker threads, 0 = all cores (overrides [simulation] threads).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress display.
+    #[arg(long)]
+    quiet: bool,
+    /// Replace another run's output in the output directory.
+    #[arg(long, conflicts_with = "resume")]
+    overwrite: bool,
+    /// Continue the interrupted run in the output directory from its last checkpoint.
+    #[arg(long)]
+    resume: bool,
+}
+
 #[derive(Subcommand)]
 enum Command {
-    /// Simulate a scene: writes DIR/frames/frame_NNNNN.ply and DIR/summary.json.
-    Run {
-        /// Scene file (.toml, or .json with the same structure).
-        scene: PathBuf,
-        /// Output directory (default: the scene's [output] dir, relative to the scene file).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Simulated seconds (overrides [simulation] duration).
-        #[arg(long)]
-        duration: Option<f64>,
-        /// Worker threads, 0 = all cores (overrides [simulation] threads).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// No progress display.
-        #[arg(long)]
-        quiet: bool,
-    },
+    /// Simulate a scene: writes DIR/frames/frame_NNNNN.ply (and the other formats of
+    /// [output]), DIR/walls.json, DIR/summary.json and DIR/run.json.
+    Run(RunArgs),
     /// Time the peer's dam break (tank 4 x 3 x 1.5 m, WCSPH, fixed dt) after warm-up steps.
     Bench {
         /// Fluid particles (the nearest cube n^3; 27,000 is the peer's r = 0.02 m case).
@@ -112,7 +128,7 @@ enum Command {
 
 fn main() -> ExitCode {
     match real_main() {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             // One line: the chain of causes, outermost first.
             let msg: Vec<String> = e.chain().map(|c| c.to_string()).collect();
@@ -122,15 +138,9 @@ fn main() -> ExitCode {
     }
 }
 
-fn real_main() -> Result<()> {
+fn real_main() -> Result<ExitCode> {
     match Cli::parse().command {
-        Command::Run {
-            scene,
-            out,
-            duration,
-            threads,
-            quiet,
-        } => run_scene(&scene, out, duration, threads, quiet),
+        Command::Run(args) => run_scene(&args),
         Command::Bench {
             particles,
             steps,
@@ -151,7 +161,7 @@ fn real_main() -> Result<()> {
             } else {
                 report.print();
             }
-            Ok(())
+            Ok(ExitCode::SUCCESS)
         }
         Command::Render {
             run_dir,
@@ -168,7 +178,7 @@ fn real_main() -> Result<()> {
             let out = out.unwrap_or_else(|| run_dir.join("render"));
             let written = render_run(&run_dir, selection, view, &out)?;
             println!("{} image(s) in {}", written.len(), out.display());
-            Ok(())
+            Ok(ExitCode::SUCCESS)
         }
         Command::Surface {
             run_dir,
@@ -190,7 +200,7 @@ fn real_main() -> Result<()> {
                     files.join(", ")
                 );
             }
-            Ok(())
+            Ok(ExitCode::SUCCESS)
         }
         Command::Experiment { name, out } => {
             let out = out.unwrap_or_else(|| {
@@ -199,40 +209,45 @@ fn real_main() -> Result<()> {
             });
             let report = run_experiment(name, &out)?;
             println!("report: {}", report.display());
-            Ok(())
+            Ok(ExitCode::SUCCESS)
         }
     }
 }
 
-/// `polywall run`: loads, checks and simulates a scene, with a line before and after.
-fn run_scene(
-    scene: &Path,
-    out: Option<PathBuf>,
-    duration: Option<f64>,
-    threads: Option<usize>,
-    quiet: bool,
-) -> Result<()> {
-    let scene = Scene::load(scene)?;
-    if let Some(d) = duration {
+/// `polywall run`: loads, checks and simulates a scene, with a line before and after; exits
+/// 130 when SIGINT or SIGTERM stopped it (after its current frame).
+fn run_scene(args: &RunArgs) -> Result<ExitCode> {
+    let scene = Scene::load(&args.scene)?;
+    if let Some(d) = args.duration {
         anyhow::ensure!(
             d.is_finite() && d >= 0.0,
             "--duration must be a number >= 0, got {d}"
         );
     }
-    init_threads(threads.unwrap_or(scene.simulation.threads))?;
-    let out_dir = out.unwrap_or_else(|| scene.resolve(&scene.output.dir));
+    init_threads(args.threads.unwrap_or(scene.simulation.threads))?;
+    let out_dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| scene.resolve(&scene.output.dir));
     let mut sim = Simulation::from_scene(&scene)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [SIGINT, SIGTERM] {
+        // a second signal ends the process at once
+        flag::register_conditional_shutdown(signal, 130, Arc::clone(&stop))?;
+        flag::register(signal, Arc::clone(&stop))?;
+    }
     let opts = RunOptions {
-        out_dir: out_dir.clone(),
-        duration: duration.unwrap_or(scene.simulation.duration),
-        frame_rate: scene.simulation.frame_rate,
-        progress: !quiet,
-        series: scene.output.series(),
+        duration: args.duration.unwrap_or(scene.simulation.duration),
+        progress: !args.quiet,
+        overwrite: args.overwrite,
+        resume: args.resume,
+        stop: Some(stop),
+        ..RunOptions::for_scene(&scene, &out_dir)
     };
     for w in &sim.warnings {
         eprintln!("warning: {w}");
     }
-    if !quiet {
+    if !args.quiet {
         eprintln!(
             "{} particles ({} dropped inside or against walls), h = {} m, c = {:.1} m/s, {} wall(s), {} thread(s)",
             sim.solver.particles.len(),
@@ -255,7 +270,14 @@ fn run_scene(
         summary.particles_inside_walls,
         out_dir.display()
     );
-    Ok(())
+    if summary.status == RunStatus::Interrupted {
+        eprintln!(
+            "interrupted at t = {:.4} s; continue with --resume (from the last checkpoint)",
+            summary.simulated_time
+        );
+        return Ok(ExitCode::from(130));
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn init_threads(threads: usize) -> Result<()> {

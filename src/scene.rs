@@ -227,6 +227,8 @@ pub struct OutputSpec {
     pub surface: bool,
     /// Up axis of the VTK, bgeo, surface and posed-wall files (PLY frames stay Z-up).
     pub up: UpAxis,
+    /// A checkpoint every this many frames (0: none), for `polywall run --resume`.
+    pub checkpoint_every: usize,
 }
 
 impl Default for OutputSpec {
@@ -236,6 +238,7 @@ impl Default for OutputSpec {
             formats: vec![FrameFormat::Ply, FrameFormat::Vtk],
             surface: false,
             up: UpAxis::Z,
+            checkpoint_every: 10,
         }
     }
 }
@@ -269,6 +272,9 @@ pub struct Scene {
     /// Directory of the scene file: mesh paths and `output.dir` are relative to it.
     #[serde(skip)]
     pub base_dir: PathBuf,
+    /// The scene file itself (empty for a scene made in code).
+    #[serde(skip)]
+    pub path: PathBuf,
 }
 
 /// A scene that cannot be used, with the file name and the problem in one line.
@@ -297,6 +303,7 @@ impl Scene {
             Self::from_toml(&text).map_err(err)?
         };
         scene.base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        scene.path = path.to_path_buf();
         scene.validate().map_err(err)?;
         Ok(scene)
     }

@@ -21,7 +21,7 @@ use crate::motion::WallPose;
 use crate::sph::particles::Particles;
 
 /// How many particle corrections each of the guard's two rules made.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct GuardHits {
     /// Pushes back to the gap (from the local plane or from the mesh itself).
     pub plane: u64,

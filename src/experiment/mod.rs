@@ -58,13 +58,12 @@ pub struct RunResult {
 /// Runs `scene` for its duration into `dir` (quietly) and reads its frames back.
 pub fn simulate(scene: &Scene, dir: &Path) -> Result<RunResult> {
     let mut sim = Simulation::from_scene(scene)?;
+    // an experiment owns its run directories: a rerun replaces them
     let opts = RunOptions {
-        out_dir: dir.to_path_buf(),
-        duration: scene.simulation.duration,
-        frame_rate: scene.simulation.frame_rate,
-        progress: false,
-        series: scene.output.series(),
+        overwrite: true,
+        ..RunOptions::for_scene(scene, dir)
     };
+
     let summary = run(&mut sim, &opts).with_context(|| format!("run in {}", dir.display()))?;
     let frames = (0..summary.frames)
         .map(|f| read_frame(&dir.join(format!("frames/frame_{f:05}.ply"))))

@@ -1,48 +1,48 @@
 //! Frame files: binary little-endian PLY point clouds that ParaView, Blender, Houdini and numpy
 //! read (SPEC sec. 11), one vertex element with float32 x y z vx vy vz rho p and uint32 id.
 
-use std::io::{BufWriter, Read, Write};
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
+use super::atomic::write_atomically;
 use crate::sph::particles::Particles;
 
 const PROPERTIES: [&str; 8] = ["x", "y", "z", "vx", "vy", "vz", "rho", "p"];
 
-/// Writes one frame; `time` goes into a header comment.
+/// Writes one frame atomically; `time` goes into a header comment.
 pub fn write_frame(path: &Path, particles: &Particles, time: f64) -> Result<()> {
-    let file =
-        std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-    let mut w = BufWriter::new(file);
-    let n = particles.len();
-    write!(
-        w,
-        "ply\nformat binary_little_endian 1.0\ncomment polywall time {time}\n"
-    )?;
-    writeln!(w, "element vertex {n}")?;
-    for p in PROPERTIES {
-        writeln!(w, "property float {p}")?;
-    }
-    writeln!(w, "property uint id\nend_header")?;
-    for i in 0..n {
-        let (x, v) = (particles.pos[i], particles.vel[i]);
-        for f in [
-            x.x,
-            x.y,
-            x.z,
-            v.x,
-            v.y,
-            v.z,
-            particles.rho[i],
-            particles.pressure[i],
-        ] {
-            w.write_all(&f.to_le_bytes())?;
+    write_atomically(path, |w| {
+        let n = particles.len();
+        write!(
+            w,
+            "ply\nformat binary_little_endian 1.0\ncomment polywall time {time}\n"
+        )?;
+        writeln!(w, "element vertex {n}")?;
+        for p in PROPERTIES {
+            writeln!(w, "property float {p}")?;
         }
-        w.write_all(&particles.id[i].to_le_bytes())?;
-    }
-    w.flush()?;
-    Ok(())
+        writeln!(w, "property uint id\nend_header")?;
+        for i in 0..n {
+            let (x, v) = (particles.pos[i], particles.vel[i]);
+            let values = [
+                x.x,
+                x.y,
+                x.z,
+                v.x,
+                v.y,
+                v.z,
+                particles.rho[i],
+                particles.pressure[i],
+            ];
+            for f in values {
+                w.write_all(&f.to_le_bytes())?;
+            }
+            w.write_all(&particles.id[i].to_le_bytes())?;
+        }
+        Ok(())
+    })
 }
 
 /// One particle of a frame as read back.

@@ -8,11 +8,14 @@
 //! The format writers take plain slices ([`fields`]), not the solver's types, so the run loop,
 //! `render` and the tests can all feed them.
 
+pub mod atomic;
 pub mod bgeo;
+pub mod checkpoint;
 pub mod fields;
 pub mod frames;
 pub mod pose;
 pub mod pvd;
+pub mod run_record;
 pub mod run_surfaces;
 pub mod series;
 pub mod summary;

@@ -17,6 +17,16 @@ pub struct PvdCollection {
 }
 
 impl PvdCollection {
+    /// A collection at `path` that already lists `entries` (a resumed run's), written now.
+    pub fn resume(path: impl Into<PathBuf>, entries: Vec<(f64, String)>) -> Result<Self> {
+        let pvd = Self {
+            path: path.into(),
+            entries,
+        };
+        pvd.write()?;
+        Ok(pvd)
+    }
+
     /// A collection to be written at `path`; file names pushed later are relative to its folder.
     pub fn new(path: impl Into<PathBuf>) -> Self {
         Self {

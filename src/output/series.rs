@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use super::bgeo::write_particles_bgeo;
 use super::fields::{MeshRef, ParticleFields};
@@ -37,6 +37,14 @@ pub struct SeriesOptions {
     pub formats: Vec<FrameFormat>,
     pub surface: bool,
     pub up: UpAxis,
+}
+
+/// The entries of a run's `.pvd` collections.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct SeriesEntries {
+    pub particles: Vec<(f64, String)>,
+    pub walls: Vec<Vec<(f64, String)>>,
+    pub surface: Option<Vec<(f64, String)>>,
 }
 
 /// One wall's posed-mesh series.
@@ -103,6 +111,35 @@ impl FrameSeries {
             walls,
             surface,
         })
+    }
+
+    /// What the `.pvd` collections list so far (kept in checkpoints).
+    pub fn entries(&self) -> SeriesEntries {
+        SeriesEntries {
+            particles: self.particles_pvd.entries().to_vec(),
+            walls: self
+                .walls
+                .iter()
+                .map(|w| w.pvd.entries().to_vec())
+                .collect(),
+            surface: self.surface.as_ref().map(|(_, pvd)| pvd.entries().to_vec()),
+        }
+    }
+
+    /// Continues the collections of a resumed run from `entries`.
+    pub fn resume(&mut self, entries: SeriesEntries) -> Result<()> {
+        let reopen = |pvd: &mut PvdCollection, e: Vec<(f64, String)>| -> Result<()> {
+            *pvd = PvdCollection::resume(pvd.path().to_path_buf(), e)?;
+            Ok(())
+        };
+        reopen(&mut self.particles_pvd, entries.particles)?;
+        for (w, e) in self.walls.iter_mut().zip(entries.walls) {
+            reopen(&mut w.pvd, e)?;
+        }
+        if let (Some((_, pvd)), Some(e)) = (&mut self.surface, entries.surface) {
+            reopen(pvd, e)?;
+        }
+        Ok(())
     }
 
     /// Writes frame `frame` at `time` in every requested format except PLY.

@@ -2,8 +2,9 @@
 //! of particles inside walls and the guard's statistics.
 
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
+use super::run_record::RunStatus;
 use crate::sph::timings::PhaseTimes;
 use crate::world::Simulation;
 
@@ -19,6 +20,8 @@ pub struct WallSummary {
 /// in weakly compressible SPH, so only compression measures the pressure solver's error.
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
+    /// running (provisional, written after every frame), complete, interrupted or failed.
+    pub status: RunStatus,
     pub particles: usize,
     pub steps: u64,
     pub simulated_time: f64,
@@ -45,8 +48,8 @@ pub struct Summary {
     pub walls: Vec<WallSummary>,
 }
 
-/// Statistics gathered at each written frame.
-#[derive(Default)]
+/// Statistics gathered at each written frame (kept in checkpoints).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct FrameStats {
     frames: usize,
     sum_mean_error: f64,
@@ -97,9 +100,11 @@ impl Summary {
         stats: &FrameStats,
         wall_seconds: f64,
         particle_steps: u64,
+        status: RunStatus,
     ) -> Self {
         let solver = &sim.solver;
         Summary {
+            status,
             particles: solver.particles.len(),
             steps: solver.steps,
             simulated_time: solver.time,

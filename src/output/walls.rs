@@ -13,6 +13,7 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 
+use super::atomic::write_atomically;
 use crate::boundary::Wall;
 use crate::wall::TriMesh;
 
@@ -94,10 +95,12 @@ impl WallsJson {
         });
     }
 
+    /// Writes `walls.json` atomically (after every frame: a run cut short stays placeable).
     pub fn write(&self, out_dir: &Path) -> Result<()> {
-        let path = out_dir.join("walls.json");
-        std::fs::write(&path, serde_json::to_string(self)? + "\n")
-            .with_context(|| format!("cannot write {}", path.display()))
+        let text = serde_json::to_string(self)? + "\n";
+        write_atomically(&out_dir.join("walls.json"), |w| {
+            w.write_all(text.as_bytes())
+        })
     }
 }
 

@@ -1,8 +1,8 @@
 //! Seconds spent in each stage of the step, accumulated over steps (rapier's named stages).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-#[derive(Clone, Copy, Debug, Default, Serialize)]
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 pub struct PhaseTimes {
     pub neighbour_search: f64,
     pub wall_query: f64,

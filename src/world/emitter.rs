@@ -1,6 +1,7 @@
 //! Round jets of fresh particles (`[[emitter]]`).
 
 use glam::{DVec3, Vec3A};
+use serde::{Deserialize, Serialize};
 
 use crate::scene::EmitterSpec;
 use crate::solver::Solver;
@@ -22,7 +23,23 @@ pub struct Emitter {
     travelled: f32,
 }
 
+/// What of an emitter changes during a run (kept in checkpoints).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct EmitterState {
+    pub travelled: f32,
+}
+
 impl Emitter {
+    pub fn state(&self) -> EmitterState {
+        EmitterState {
+            travelled: self.travelled,
+        }
+    }
+
+    pub fn restore(&mut self, state: &EmitterState) {
+        self.travelled = state.travelled;
+    }
+
     /// Emits the layers due after a step of `dt` ending at `time`.
     pub fn emit(&mut self, solver: &mut Solver, time: f64, dt: f32) -> usize {
         if time < self.start || time - dt as f64 >= self.end {

@@ -1,0 +1,148 @@
+//! Checkpoints (`DIR/checkpoint.bin`, `[output] checkpoint_every`): the whole evolving state of
+//! a run after a written frame, so that `polywall run --resume` continues it and writes the
+//! same frames, byte for byte, as a run that was never stopped.
+//!
+//! Layout: the line `polywall checkpoint 1`, the JSON header's length (u64 LE), the JSON header
+//! ([`CheckpointHeader`]), then the particle arrays in their current order: n (u64 LE), then
+//! positions and velocities (3 f32 each), densities, pressures (f32) and ids (u32), all LE.
+//! Everything else a step needs is recomputed from these and the scene.
+
+use std::io::{Read, Write};
+use std::path::Path;
+
+use anyhow::{bail, ensure, Context, Result};
+use glam::Vec3A;
+use serde::{Deserialize, Serialize};
+
+use super::atomic::write_atomically;
+use super::series::SeriesEntries;
+use super::summary::FrameStats;
+use super::walls::FrameTransforms;
+use crate::boundary::guard::GuardHits;
+use crate::sph::particles::Particles;
+use crate::sph::timings::PhaseTimes;
+use crate::world::emitter::EmitterState;
+use crate::world::Simulation;
+
+const MAGIC: &[u8] = b"polywall checkpoint 1\n";
+
+/// The state beside the particle arrays.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct CheckpointHeader {
+    /// The frame written just before the checkpoint.
+    pub frame: usize,
+    pub time: f64,
+    pub steps: u64,
+    pub particle_steps: u64,
+    pub guard_hits: GuardHits,
+    pub timings: PhaseTimes,
+    pub removed_outside: usize,
+    pub emitters: Vec<EmitterState>,
+    pub stats: FrameStats,
+    pub wall_frames: Vec<FrameTransforms>,
+    pub series: SeriesEntries,
+}
+
+/// Writes `sim`'s state with `header` to `path`, atomically.
+pub fn write_checkpoint(path: &Path, sim: &Simulation, header: &CheckpointHeader) -> Result<()> {
+    let json = serde_json::to_vec(header)?;
+    let p = &sim.solver.particles;
+    write_atomically(path, |w| {
+        w.write_all(MAGIC)?;
+        w.write_all(&(json.len() as u64).to_le_bytes())?;
+        w.write_all(&json)?;
+        w.write_all(&(p.len() as u64).to_le_bytes())?;
+        for v in p.pos.iter().chain(&p.vel) {
+            for c in v.to_array() {
+                w.write_all(&c.to_le_bytes())?;
+            }
+        }
+        for &x in p.rho.iter().chain(&p.pressure) {
+            w.write_all(&x.to_le_bytes())?;
+        }
+        for &id in &p.id {
+            w.write_all(&id.to_le_bytes())?;
+        }
+        Ok(())
+    })
+}
+
+/// Reads a checkpoint: its header and particles.
+pub fn read_checkpoint(path: &Path) -> Result<(CheckpointHeader, Particles)> {
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_to_end(&mut bytes))
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let bad =
+        |what: &str| anyhow::anyhow!("{}: not a polywall checkpoint ({what})", path.display());
+    let rest = bytes
+        .strip_prefix(MAGIC)
+        .ok_or_else(|| bad("no header line"))?;
+    let mut cursor = Cursor { bytes: rest, at: 0 };
+    let json_len = cursor.u64().ok_or_else(|| bad("truncated"))? as usize;
+    let json = cursor
+        .take(json_len)
+        .ok_or_else(|| bad("truncated header"))?;
+    let header: CheckpointHeader =
+        serde_json::from_slice(json).map_err(|e| bad(&format!("header: {e}")))?;
+    let n = cursor.u64().ok_or_else(|| bad("truncated"))? as usize;
+    ensure!(
+        cursor.remaining() == n * 36,
+        bad(&format!(
+            "{} bytes of particle data for {n} particles",
+            cursor.remaining()
+        ))
+    );
+    let mut floats = |count: usize| -> Vec<f32> {
+        (0..count)
+            .map(|_| f32::from_le_bytes(cursor.array().expect("length checked")))
+            .collect()
+    };
+    let vectors =
+        |f: Vec<f32>| -> Vec<Vec3A> { f.chunks_exact(3).map(Vec3A::from_slice).collect() };
+    let pos = vectors(floats(3 * n));
+    let vel = vectors(floats(3 * n));
+    let rho = floats(n);
+    let pressure = floats(n);
+    let id = (0..n)
+        .map(|_| u32::from_le_bytes(cursor.array().expect("length checked")))
+        .collect();
+    let particles = Particles {
+        acc: vec![Vec3A::ZERO; n],
+        pos,
+        vel,
+        rho,
+        pressure,
+        id,
+    };
+    if header.emitters.len() > 1 << 20 {
+        bail!(bad("implausible emitter count"));
+    }
+    Ok((header, particles))
+}
+
+/// Little-endian reads from a byte slice.
+struct Cursor<'a> {
+    bytes: &'a [u8],
+    at: usize,
+}
+
+impl<'a> Cursor<'a> {
+    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
+        let s = self.bytes.get(self.at..self.at.checked_add(n)?)?;
+        self.at += n;
+        Some(s)
+    }
+
+    fn array<const N: usize>(&mut self) -> Option<[u8; N]> {
+        self.take(N)?.try_into().ok()
+    }
+
+    fn u64(&mut self) -> Option<u64> {
+        self.array().map(u64::from_le_bytes)
+    }
+
+    fn remaining(&self) -> usize {
+        self.bytes.len() - self.at
+    }
+}
