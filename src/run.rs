@@ -140,6 +140,7 @@ impl FrameOutput {
             guard_hits: solver.guard_hits,
             timings: solver.timings,
             removed_outside: sim.removed_outside,
+            next_id: sim.solver.particles.next_id,
             emitters: sim.emitters.iter().map(|e| e.state()).collect(),
             stats: self.stats.clone(),
             wall_frames: self.walls_json.frames.clone(),

@@ -54,3 +54,28 @@ fn inside_out_cube_is_flipped_and_stays_dry() {
         "a particle reached {deepest} m inside the cube"
     );
 }
+
+/// Particle ids stay unique when particles leave the domain while a jet adds new ones (before:
+/// a new particle took the count of particles as its id, which a live particle could hold).
+#[test]
+fn ids_stay_unique_when_particles_leave_and_a_jet_adds() {
+    let toml = r#"
+        [simulation]
+        particle_radius = 0.01
+        gravity = [0.0, 0.0, -9.81]
+        domain = { min = [-0.2, -0.2, -0.05], max = [0.2, 0.2, 0.3] }
+        [[emitter]]
+        position = [0.0, 0.0, 0.25]
+        direction = [0.0, 0.0, -1.0]
+        radius = 0.03
+        speed = 3.0
+    "#;
+    let mut sim = common::simulation(toml, &std::env::temp_dir());
+    common::run_until(&mut sim, 0.25, |_, _| {});
+    assert!(sim.removed_outside > 0, "the jet must leave the domain");
+    let mut ids = sim.solver.particles.id.clone();
+    let n = ids.len();
+    ids.sort_unstable();
+    ids.dedup();
+    assert_eq!(ids.len(), n, "{} duplicate ids", n - ids.len());
+}

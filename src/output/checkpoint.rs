@@ -37,6 +37,8 @@ pub struct CheckpointHeader {
     pub guard_hits: GuardHits,
     pub timings: PhaseTimes,
     pub removed_outside: usize,
+    /// [`Particles::next_id`].
+    pub next_id: u32,
     pub emitters: Vec<EmitterState>,
     pub stats: FrameStats,
     pub wall_frames: Vec<FrameTransforms>,
@@ -108,6 +110,7 @@ pub fn read_checkpoint(path: &Path) -> Result<(CheckpointHeader, Particles)> {
         .map(|_| u32::from_le_bytes(cursor.array().expect("length checked")))
         .collect();
     let particles = Particles {
+        next_id: header.next_id,
         acc: vec![Vec3A::ZERO; n],
         pos,
         vel,

@@ -13,6 +13,8 @@ pub struct Particles {
     pub rho: Vec<f32>,
     pub pressure: Vec<f32>,
     pub id: Vec<u32>,
+    /// The id the next particle gets: ids stay unique when particles were removed.
+    pub next_id: u32,
 }
 
 impl Particles {
@@ -25,7 +27,8 @@ impl Particles {
     }
 
     pub fn push(&mut self, pos: Vec3A, vel: Vec3A, rho0: f32) {
-        let id = self.id.len() as u32;
+        let id = self.next_id;
+        self.next_id += 1;
         self.pos.push(pos);
         self.vel.push(vel);
         self.acc.push(Vec3A::ZERO);
