@@ -19,7 +19,7 @@ use anyhow::{Context, Result};
 
 use crate::boundary::BoundaryMethod;
 use crate::output::frames::{read_frame, Frame};
-use crate::output::summary::Summary;
+use crate::run::summary::Summary;
 use crate::run::{run, RunOptions};
 use crate::scene::Scene;
 use crate::world::Simulation;

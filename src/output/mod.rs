@@ -1,5 +1,5 @@
 //! What a run writes: PLY frames ([`frames`]), the wall meshes and their per-frame poses
-//! ([`walls`]), `summary.json` ([`summary`]), VTK XML for ParaView ([`vtk`], with `.pvd`
+//! ([`walls`]), `run.json` ([`run_record`]), files written whole ([`atomic`]), VTK XML for ParaView ([`vtk`], with `.pvd`
 //! collections from [`pvd`]), Houdini's classic binary geometry ([`bgeo`]), surface
 //! reconstruction of the fluid with splashsurf ([`surface`]), rigid posing of wall meshes per
 //! frame ([`pose`]) and the Z-up / Y-up choice every new writer takes ([`up_axis`]); [`series`]
@@ -10,7 +10,6 @@
 
 pub mod atomic;
 pub mod bgeo;
-pub mod checkpoint;
 pub mod fields;
 pub mod frames;
 pub mod pose;
@@ -18,7 +17,6 @@ pub mod pvd;
 pub mod run_record;
 pub mod run_surfaces;
 pub mod series;
-pub mod summary;
 pub mod surface;
 pub mod up_axis;
 pub mod vtk;

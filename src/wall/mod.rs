@@ -15,6 +15,7 @@ pub mod crossing;
 pub mod geometry;
 pub mod inside;
 pub mod mesh;
+pub mod mesh_files;
 pub mod nearest;
 pub mod planes;
 pub mod reach;

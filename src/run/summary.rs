@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::run_record::RunStatus;
+use crate::output::run_record::RunStatus;
 use crate::sph::timings::PhaseTimes;
 use crate::world::Simulation;
 

@@ -3,6 +3,9 @@
 //! resumes from a checkpoint, stops cleanly on SIGINT / SIGTERM or when the run blows up, and
 //! shows progress.
 
+pub mod checkpoint;
+pub mod summary;
+
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -14,15 +17,15 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::output::atomic::write_json;
-use crate::output::checkpoint::{read_checkpoint, write_checkpoint, CheckpointHeader};
 use crate::output::frames::write_frame;
 use crate::output::run_record::{prepare_output_dir, RunRecord, RunStatus};
 use crate::output::series::{FrameFormat, FrameSeries, SeriesOptions};
-use crate::output::summary::{FrameStats, Summary};
 use crate::output::walls::WallsJson;
 use crate::scene::Scene;
 use crate::sph::time_step::stable_time_step;
 use crate::world::Simulation;
+use checkpoint::{read_checkpoint, write_checkpoint, CheckpointHeader};
+use summary::{FrameStats, Summary};
 
 pub struct RunOptions {
     pub out_dir: PathBuf,

@@ -14,11 +14,11 @@ use anyhow::{bail, ensure, Context, Result};
 use glam::Vec3A;
 use serde::{Deserialize, Serialize};
 
-use super::atomic::write_atomically;
-use super::series::SeriesEntries;
 use super::summary::FrameStats;
-use super::walls::FrameTransforms;
 use crate::boundary::guard::GuardHits;
+use crate::output::atomic::write_atomically;
+use crate::output::series::SeriesEntries;
+use crate::output::walls::FrameTransforms;
 use crate::sph::particles::Particles;
 use crate::sph::timings::PhaseTimes;
 use crate::world::emitter::EmitterState;
