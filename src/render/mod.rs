@@ -18,7 +18,7 @@ use tiny_skia::{
     SpreadMode, Stroke, Transform,
 };
 
-use crate::output::frames::{read_frame, Frame};
+use crate::output::frames::{read_frame, Frame, FrameParticle};
 use crate::output::walls::WallsJson;
 use crate::wall::topology::Topology;
 use crate::wall::TriMesh;
@@ -83,87 +83,19 @@ impl RunImages {
     /// whose name carries no frame number; the run fails only when no frame is readable.
     pub fn open(run_dir: &Path) -> Result<RunImages> {
         let frames_dir = run_dir.join("frames");
-        let mut frames: Vec<(usize, PathBuf)> = Vec::new();
-        let entries = std::fs::read_dir(&frames_dir)
-            .with_context(|| format!("{}: not a run directory", run_dir.display()))?;
-        for path in entries.filter_map(|e| e.ok().map(|e| e.path())) {
-            if path.extension().is_none_or(|e| e != "ply") {
-                continue;
-            }
-            match frame_number(&path) {
-                Some(n) => frames.push((n, path)),
-                None => eprintln!(
-                    "warning: skipping {}: not named frame_<number>.ply",
-                    path.display()
-                ),
-            }
-        }
-        frames.sort();
-        if frames.is_empty() {
-            bail!("{}: no frames", frames_dir.display());
-        }
-        // Every frame is read once here (for the colour scale), so a bad one is found now.
-        let mut max_speed = 1e-3f32;
-        let mut first = None;
-        frames.retain(|(_, path)| match read_frame(path) {
-            Ok(frame) => {
-                max_speed = max_speed.max(speed_percentile(&frame, 0.99));
-                first.get_or_insert(frame);
-                true
-            }
-            Err(e) => {
-                let causes: Vec<String> = e.chain().map(|c| c.to_string()).collect();
-                eprintln!(
-                    "warning: skipping {}: {}",
-                    path.display(),
-                    causes.join(": ")
-                );
-                false
-            }
-        });
+        let mut frames = list_frames(run_dir, &frames_dir)?;
+        let (max_speed, first) = keep_readable_frames(&mut frames);
         let Some(first) = first else {
             bail!("{}: no readable frames", frames_dir.display());
         };
-        let json_path = run_dir.join("walls.json");
-        let walls: WallsJson = serde_json::from_str(
-            &std::fs::read_to_string(&json_path)
-                .with_context(|| format!("cannot read {}", json_path.display()))?,
-        )
-        .with_context(|| format!("{}: not a walls.json", json_path.display()))?;
-        let meshes = walls
-            .walls
-            .iter()
-            .map(|w| TriMesh::load(&run_dir.join(&w.mesh)).map_err(anyhow::Error::from))
-            .collect::<Result<Vec<_>>>()?;
-        let creases = meshes
-            .iter()
-            .zip(&walls.walls)
-            .map(|(m, w)| {
-                let topology = Topology::build(m, &w.mesh)?;
-                Ok((0..m.triangles.len() as u32)
-                    .map(|t| topology.triangle_edges(t).map(|e| topology.is_crease(m, e)))
-                    .collect())
-            })
-            .collect::<Result<Vec<_>>>()?;
-        let mut lo = DVec3::INFINITY;
-        let mut hi = DVec3::NEG_INFINITY;
-        for p in &first.particles {
-            let x = DVec3::from_array(p.pos.map(f64::from));
-            lo = lo.min(x);
-            hi = hi.max(x);
-        }
-        for m in &meshes {
-            let (a, b) = m.bounds();
-            lo = lo.min(a);
-            hi = hi.max(b);
-        }
+        let (walls, meshes, creases) = load_walls(run_dir)?;
         Ok(RunImages {
             radius: lattice_radius(&first),
+            bounds: scene_bounds(&first, &meshes),
             frames,
             walls,
             meshes,
             creases,
-            bounds: (lo, hi),
             max_speed,
         })
     }
@@ -218,12 +150,41 @@ impl RunImages {
             })
     }
 
+    /// The picture of `frame` (number `number`) from `view`: walls and particles far to near,
+    /// then the label and the colour bar on top.
     fn draw(&self, frame: &Frame, number: usize, view: View) -> Result<Pixmap> {
         let camera = Camera::fit(self.bounds, view);
         let mut pixmap = Pixmap::new(camera.width, camera.height).context("image too large")?;
         pixmap.fill(Color::from_rgba8(250, 250, 252, 255));
+        let (items, placed) = self.depth_sorted(frame, number, &camera);
+        let px_radius = (self.radius * camera.scale).max(1.0) as f32;
+        let edge_paint = solid(Color::from_rgba8(70, 70, 80, 200));
+        let edge = Stroke {
+            width: 1.0,
+            ..Stroke::default()
+        };
+        for (_, item) in items {
+            match item {
+                Item::Particle(i) => {
+                    self.draw_particle(&mut pixmap, &camera, &frame.particles[i], px_radius)
+                }
+                Item::Triangle(w, t) => {
+                    placed[w].draw_triangle(&mut pixmap, &camera, t, &edge_paint, &edge)
+                }
+            }
+        }
+        self.draw_legend(&mut pixmap, frame, view);
+        Ok(pixmap)
+    }
 
-        // One depth-sorted list of particles and visible wall triangles, far to near.
+    /// One depth-sorted list (far to near) of the frame's particles and of the wall triangles
+    /// the camera sees, with each wall placed at its pose for frame `number`.
+    fn depth_sorted(
+        &self,
+        frame: &Frame,
+        number: usize,
+        camera: &Camera,
+    ) -> (Vec<(f64, Item)>, Vec<PlacedWall<'_>>) {
         let mut items: Vec<(f64, Item)> = Vec::new();
         for (i, p) in frame.particles.iter().enumerate() {
             let x = DVec3::from_array(p.pos.map(f64::from));
@@ -249,69 +210,37 @@ impl RunImages {
                     items.push((camera.depth(centre), Item::Triangle(placed.len(), t)));
                 }
             }
-            placed.push((vertices, mesh, &self.creases[w]));
+            placed.push(PlacedWall {
+                vertices,
+                mesh,
+                creases: &self.creases[w],
+            });
         }
         items.sort_by(|a, b| b.0.total_cmp(&a.0));
+        (items, placed)
+    }
 
-        let px_radius = (self.radius * camera.scale).max(1.0) as f32;
-        let edge_paint = solid(Color::from_rgba8(70, 70, 80, 200));
-        let edge = Stroke {
-            width: 1.0,
-            ..Stroke::default()
-        };
-        for (_, item) in items {
-            match item {
-                Item::Particle(i) => {
-                    let p = &frame.particles[i];
-                    let speed = DVec3::from_array(p.vel.map(f64::from)).length() as f32;
-                    let (x, y) = camera.project(DVec3::from_array(p.pos.map(f64::from)));
-                    draw_disk(
-                        &mut pixmap,
-                        x,
-                        y,
-                        px_radius,
-                        speed_colour(speed / self.max_speed),
-                    );
-                }
-                Item::Triangle(w, t) => {
-                    let (vertices, mesh, creases) = &placed[w];
-                    let c = mesh.triangles[t].map(|k| vertices[k as usize]);
-                    let corners = c.map(|v| camera.project(v));
-                    let n = (c[1] - c[0]).cross(c[2] - c[0]).normalize_or_zero();
-                    let shade = 0.55 + 0.45 * n.dot(camera.dir).abs();
-                    let grey = (200.0 * shade) as u8;
-                    let mut pb = PathBuilder::new();
-                    for (k, &(x, y)) in corners.iter().enumerate() {
-                        if k == 0 {
-                            pb.move_to(x, y);
-                        } else {
-                            pb.line_to(x, y);
-                        }
-                    }
-                    pb.close();
-                    let mut lines = PathBuilder::new();
-                    for k in (0..3).filter(|&k| creases[t][k]) {
-                        let ((x0, y0), (x1, y1)) = (corners[k], corners[(k + 1) % 3]);
-                        lines.move_to(x0, y0);
-                        lines.line_to(x1, y1);
-                    }
-                    if let Some(path) = pb.finish() {
-                        let fill =
-                            solid(Color::from_rgba8(grey, grey, grey.saturating_add(12), 110));
-                        pixmap.fill_path(
-                            &path,
-                            &fill,
-                            FillRule::Winding,
-                            Transform::identity(),
-                            None,
-                        );
-                    }
-                    if let Some(path) = lines.finish() {
-                        pixmap.stroke_path(&path, &edge_paint, &edge, Transform::identity(), None);
-                    }
-                }
-            }
-        }
+    /// A particle as a shaded disk coloured by its speed on the run's scale.
+    fn draw_particle(
+        &self,
+        pixmap: &mut Pixmap,
+        camera: &Camera,
+        p: &FrameParticle,
+        px_radius: f32,
+    ) {
+        let speed = DVec3::from_array(p.vel.map(f64::from)).length() as f32;
+        let (x, y) = camera.project(DVec3::from_array(p.pos.map(f64::from)));
+        draw_disk(
+            pixmap,
+            x,
+            y,
+            px_radius,
+            speed_colour(speed / self.max_speed),
+        );
+    }
+
+    /// The time label in the top left corner and the colour bar on the right.
+    fn draw_legend(&self, pixmap: &mut Pixmap, frame: &Frame, view: View) {
         let ink = Color::from_rgba8(20, 20, 30, 255);
         let label = format!(
             "t = {:.3} s  {}  {} particles  walls: {}",
@@ -320,10 +249,153 @@ impl RunImages {
             frame.particles.len(),
             self.wall_models()
         );
-        draw_text(&mut pixmap, MARGIN * 0.5, MARGIN * 0.5, 2.0, &label, ink);
-        draw_colour_bar(&mut pixmap, self.max_speed, ink);
-        Ok(pixmap)
+        draw_text(pixmap, MARGIN * 0.5, MARGIN * 0.5, 2.0, &label, ink);
+        draw_colour_bar(pixmap, self.max_speed, ink);
     }
+}
+
+/// A wall at one frame's pose: its moved vertices, its mesh and its creases.
+struct PlacedWall<'a> {
+    vertices: Vec<DVec3>,
+    mesh: &'a TriMesh,
+    creases: &'a [[bool; 3]],
+}
+
+impl PlacedWall<'_> {
+    /// Triangle `t`, filled translucent grey shaded by how squarely it faces the camera, with
+    /// lines along its sides that are creases.
+    fn draw_triangle(
+        &self,
+        pixmap: &mut Pixmap,
+        camera: &Camera,
+        t: usize,
+        edge_paint: &Paint,
+        edge: &Stroke,
+    ) {
+        let c = self.mesh.triangles[t].map(|k| self.vertices[k as usize]);
+        let corners = c.map(|v| camera.project(v));
+        let n = (c[1] - c[0]).cross(c[2] - c[0]).normalize_or_zero();
+        let shade = 0.55 + 0.45 * n.dot(camera.dir).abs();
+        let grey = (200.0 * shade) as u8;
+        let mut pb = PathBuilder::new();
+        for (k, &(x, y)) in corners.iter().enumerate() {
+            if k == 0 {
+                pb.move_to(x, y);
+            } else {
+                pb.line_to(x, y);
+            }
+        }
+        pb.close();
+        let mut lines = PathBuilder::new();
+        for k in (0..3).filter(|&k| self.creases[t][k]) {
+            let ((x0, y0), (x1, y1)) = (corners[k], corners[(k + 1) % 3]);
+            lines.move_to(x0, y0);
+            lines.line_to(x1, y1);
+        }
+        if let Some(path) = pb.finish() {
+            let fill = solid(Color::from_rgba8(grey, grey, grey.saturating_add(12), 110));
+            pixmap.fill_path(&path, &fill, FillRule::Winding, Transform::identity(), None);
+        }
+        if let Some(path) = lines.finish() {
+            pixmap.stroke_path(&path, edge_paint, edge, Transform::identity(), None);
+        }
+    }
+}
+
+/// The `.ply` files of `frames_dir` named `frame_<number>.ply`, by increasing number; others
+/// are skipped with a warning. Fails when there is no such directory or no such file.
+fn list_frames(run_dir: &Path, frames_dir: &Path) -> Result<Vec<(usize, PathBuf)>> {
+    let mut frames: Vec<(usize, PathBuf)> = Vec::new();
+    let entries = std::fs::read_dir(frames_dir)
+        .with_context(|| format!("{}: not a run directory", run_dir.display()))?;
+    for path in entries.filter_map(|e| e.ok().map(|e| e.path())) {
+        if path.extension().is_none_or(|e| e != "ply") {
+            continue;
+        }
+        match frame_number(&path) {
+            Some(n) => frames.push((n, path)),
+            None => eprintln!(
+                "warning: skipping {}: not named frame_<number>.ply",
+                path.display()
+            ),
+        }
+    }
+    frames.sort();
+    if frames.is_empty() {
+        bail!("{}: no frames", frames_dir.display());
+    }
+    Ok(frames)
+}
+
+/// Reads every frame once (for the colour scale, and so that a bad one is found now), drops
+/// the unreadable ones with a warning, and returns the colour scale's upper end and the first
+/// readable frame.
+fn keep_readable_frames(frames: &mut Vec<(usize, PathBuf)>) -> (f32, Option<Frame>) {
+    let mut max_speed = 1e-3f32;
+    let mut first = None;
+    frames.retain(|(_, path)| match read_frame(path) {
+        Ok(frame) => {
+            max_speed = max_speed.max(speed_percentile(&frame, 0.99));
+            first.get_or_insert(frame);
+            true
+        }
+        Err(e) => {
+            let causes: Vec<String> = e.chain().map(|c| c.to_string()).collect();
+            eprintln!(
+                "warning: skipping {}: {}",
+                path.display(),
+                causes.join(": ")
+            );
+            false
+        }
+    });
+    (max_speed, first)
+}
+
+/// Per wall, per triangle: which of its sides are creases.
+type Creases = Vec<Vec<[bool; 3]>>;
+
+/// The run's walls.json, each wall's t = 0 mesh, and the creases of each mesh.
+fn load_walls(run_dir: &Path) -> Result<(WallsJson, Vec<TriMesh>, Creases)> {
+    let json_path = run_dir.join("walls.json");
+    let walls: WallsJson = serde_json::from_str(
+        &std::fs::read_to_string(&json_path)
+            .with_context(|| format!("cannot read {}", json_path.display()))?,
+    )
+    .with_context(|| format!("{}: not a walls.json", json_path.display()))?;
+    let meshes = walls
+        .walls
+        .iter()
+        .map(|w| TriMesh::load(&run_dir.join(&w.mesh)).map_err(anyhow::Error::from))
+        .collect::<Result<Vec<_>>>()?;
+    let creases = meshes
+        .iter()
+        .zip(&walls.walls)
+        .map(|(m, w)| {
+            let topology = Topology::build(m, &w.mesh)?;
+            Ok((0..m.triangles.len() as u32)
+                .map(|t| topology.triangle_edges(t).map(|e| topology.is_crease(m, e)))
+                .collect())
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok((walls, meshes, creases))
+}
+
+/// Bounds of frame 0's particles and of the walls' meshes (the camera's fixed framing).
+fn scene_bounds(first: &Frame, meshes: &[TriMesh]) -> (DVec3, DVec3) {
+    let mut lo = DVec3::INFINITY;
+    let mut hi = DVec3::NEG_INFINITY;
+    for p in &first.particles {
+        let x = DVec3::from_array(p.pos.map(f64::from));
+        lo = lo.min(x);
+        hi = hi.max(x);
+    }
+    for m in meshes {
+        let (a, b) = m.bounds();
+        lo = lo.min(a);
+        hi = hi.max(b);
+    }
+    (lo, hi)
 }
 
 enum Item {
