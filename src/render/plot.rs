@@ -40,10 +40,58 @@ pub const PALETTE: [[u8; 3]; 6] = [
     [140, 86, 75],
 ];
 
+/// The plot area and its data ranges (widened to whole ticks): maps data to pixels.
+struct Axes {
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+    /// Plot area width and height in pixels.
+    pw: f32,
+    ph: f32,
+}
+
+impl Axes {
+    fn to_px(&self, x: f64, y: f64) -> (f32, f32) {
+        (
+            LEFT + ((x - self.x0) / (self.x1 - self.x0)) as f32 * self.pw,
+            TOP + self.ph - ((y - self.y0) / (self.y1 - self.y0)) as f32 * self.ph,
+        )
+    }
+}
+
+/// Text, ticks and the frame around the plot area.
+fn ink() -> Color {
+    Color::from_rgba8(30, 30, 30, 255)
+}
+
 impl LinePlot {
     pub fn save(&self, path: &Path) -> Result<()> {
         let mut pixmap = Pixmap::new(W, H).context("plot size")?;
         pixmap.fill(Color::WHITE);
+        let (x0, x1, y0, y1) = self.data_range();
+        let (xt, x0, x1) = ticks(x0, x1);
+        let (yt, y0, y1) = ticks(y0, y1);
+        let (pw, ph) = (W as f32 - LEFT - RIGHT, H as f32 - TOP - BOTTOM);
+        let axes = Axes {
+            x0,
+            x1,
+            y0,
+            y1,
+            pw,
+            ph,
+        };
+        draw_grid(&mut pixmap, &axes, &xt, &yt);
+        self.draw_series(&mut pixmap, &axes);
+        self.draw_titles(&mut pixmap, &axes);
+        self.draw_legend(&mut pixmap);
+        pixmap
+            .save_png(path)
+            .with_context(|| format!("cannot write {}", path.display()))
+    }
+
+    /// The finite points' (x min, x max, y min, y max); the unit square if there are none.
+    fn data_range(&self) -> (f64, f64, f64, f64) {
         let points = self.series.iter().flat_map(|s| s.points.iter());
         let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
         for &(x, y) in points.filter(|(x, y)| x.is_finite() && y.is_finite()) {
@@ -52,101 +100,93 @@ impl LinePlot {
         if x0 > x1 {
             (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
         }
-        let (xt, x0, x1) = ticks(x0, x1);
-        let (yt, y0, y1) = ticks(y0, y1);
-        let (pw, ph) = (W as f32 - LEFT - RIGHT, H as f32 - TOP - BOTTOM);
-        let to_px = |x: f64, y: f64| {
-            (
-                LEFT + ((x - x0) / (x1 - x0)) as f32 * pw,
-                TOP + ph - ((y - y0) / (y1 - y0)) as f32 * ph,
-            )
-        };
-        let ink = Color::from_rgba8(30, 30, 30, 255);
-        let grid = Color::from_rgba8(225, 225, 225, 255);
-        for &x in &xt {
-            let (px, _) = to_px(x, y0);
-            line(&mut pixmap, &[(px, TOP), (px, TOP + ph)], grid, 1.0, false);
-            let s = tick_label(x);
-            draw_text(
-                &mut pixmap,
-                px - 0.5 * text_width(&s, 1.0),
-                TOP + ph + 6.0,
-                1.0,
-                &s,
-                ink,
-            );
-        }
-        for &y in &yt {
-            let (_, py) = to_px(x0, y);
-            line(
-                &mut pixmap,
-                &[(LEFT, py), (LEFT + pw, py)],
-                grid,
-                1.0,
-                false,
-            );
-            let s = tick_label(y);
-            draw_text(
-                &mut pixmap,
-                LEFT - 6.0 - text_width(&s, 1.0),
-                py - 4.0,
-                1.0,
-                &s,
-                ink,
-            );
-        }
-        let frame = [
-            (LEFT, TOP),
-            (LEFT + pw, TOP),
-            (LEFT + pw, TOP + ph),
-            (LEFT, TOP + ph),
-            (LEFT, TOP),
-        ];
-        line(&mut pixmap, &frame, ink, 1.0, false);
+        (x0, x1, y0, y1)
+    }
+
+    /// One polyline per series through its finite points.
+    fn draw_series(&self, pixmap: &mut Pixmap, axes: &Axes) {
         for s in &self.series {
             let px: Vec<(f32, f32)> = s
                 .points
                 .iter()
                 .filter(|(x, y)| x.is_finite() && y.is_finite())
-                .map(|&(x, y)| to_px(x, y))
+                .map(|&(x, y)| axes.to_px(x, y))
                 .collect();
             let [r, g, b] = s.colour;
-            line(
-                &mut pixmap,
-                &px,
-                Color::from_rgba8(r, g, b, 255),
-                2.0,
-                s.dashed,
-            );
+            line(pixmap, &px, Color::from_rgba8(r, g, b, 255), 2.0, s.dashed);
         }
-        draw_text(&mut pixmap, LEFT, 12.0, 2.0, &self.title, ink);
+    }
+
+    /// The title above the plot and the axis labels.
+    fn draw_titles(&self, pixmap: &mut Pixmap, axes: &Axes) {
+        draw_text(pixmap, LEFT, 12.0, 2.0, &self.title, ink());
         let xl = &self.x_label;
         draw_text(
-            &mut pixmap,
-            LEFT + 0.5 * (pw - text_width(xl, 1.0)),
+            pixmap,
+            LEFT + 0.5 * (axes.pw - text_width(xl, 1.0)),
             H as f32 - 20.0,
             1.0,
             xl,
-            ink,
+            ink(),
         );
-        draw_text(&mut pixmap, 4.0, TOP - 14.0, 1.0, &self.y_label, ink);
-        // legend, top left inside the axes
+        draw_text(pixmap, 4.0, TOP - 14.0, 1.0, &self.y_label, ink());
+    }
+
+    /// The legend, top left inside the axes: a line sample and the label per series.
+    fn draw_legend(&self, pixmap: &mut Pixmap) {
         for (k, s) in self.series.iter().enumerate() {
             let y = TOP + 12.0 + 14.0 * k as f32;
             let [r, g, b] = s.colour;
             line(
-                &mut pixmap,
+                pixmap,
                 &[(LEFT + 10.0, y + 4.0), (LEFT + 34.0, y + 4.0)],
                 Color::from_rgba8(r, g, b, 255),
                 2.0,
                 s.dashed,
             );
-            draw_text(&mut pixmap, LEFT + 40.0, y, 1.0, &s.label, ink);
+            draw_text(pixmap, LEFT + 40.0, y, 1.0, &s.label, ink());
         }
-        pixmap
-            .save_png(path)
-            .with_context(|| format!("cannot write {}", path.display()))
     }
+}
+
+/// Grid lines with their tick labels at ticks `xt` and `yt`, and the frame around the plot area.
+fn draw_grid(pixmap: &mut Pixmap, axes: &Axes, xt: &[f64], yt: &[f64]) {
+    let (pw, ph) = (axes.pw, axes.ph);
+    let grid = Color::from_rgba8(225, 225, 225, 255);
+    for &x in xt {
+        let (px, _) = axes.to_px(x, axes.y0);
+        line(pixmap, &[(px, TOP), (px, TOP + ph)], grid, 1.0, false);
+        let s = tick_label(x);
+        draw_text(
+            pixmap,
+            px - 0.5 * text_width(&s, 1.0),
+            TOP + ph + 6.0,
+            1.0,
+            &s,
+            ink(),
+        );
+    }
+    for &y in yt {
+        let (_, py) = axes.to_px(axes.x0, y);
+        line(pixmap, &[(LEFT, py), (LEFT + pw, py)], grid, 1.0, false);
+        let s = tick_label(y);
+        draw_text(
+            pixmap,
+            LEFT - 6.0 - text_width(&s, 1.0),
+            py - 4.0,
+            1.0,
+            &s,
+            ink(),
+        );
+    }
+    let frame = [
+        (LEFT, TOP),
+        (LEFT + pw, TOP),
+        (LEFT + pw, TOP + ph),
+        (LEFT, TOP + ph),
+        (LEFT, TOP),
+    ];
+    line(pixmap, &frame, ink(), 1.0, false);
 }
 
 fn line(pixmap: &mut Pixmap, pts: &[(f32, f32)], colour: Color, width: f32, dashed: bool) {
