@@ -188,8 +188,18 @@ pub fn report(out: &Path) -> Result<String> {
     let mut md = String::new();
     let _ = writeln!(md, "# Mountain (the seed paper's Fig. 8)\n");
     let _ = writeln!(md, "A 6 cm water cube (r = {radius} m) dropped 1 cm above the apex of the 4-triangle roof (0.44 x 0.28 x 0.08 m, an open shell), a box tank below. \"On the slopes\": over the footprint, above the roof and within 2h of it; speed: mean velocity component down the face each particle is over. Split: at {duration} s, the water that has left the roof, by the face it was last over; expected: the block's footprint divided by the ridges (where a vertical drop lands).\n");
+    md += &slopes_table(&results);
+    let _ = writeln!(md, "\nSplit of the water that left the roof, by face:\n");
+    md += &split_table(&results);
+    let _ = writeln!(md);
+    md += &figures(out, &results)?;
+    Ok(md)
+}
+
+/// Per model and picture time: the fraction of the water on the slopes and its speed down them.
+fn slopes_table(results: &[MountainResult]) -> String {
     let mut rows = Vec::new();
-    for r in &results {
+    for r in results {
         for (k, &(frac, speed)) in r.on_slopes.iter().enumerate() {
             rows.push(vec![
                 r.model.name().to_string(),
@@ -199,7 +209,7 @@ pub fn report(out: &Path) -> Result<String> {
             ]);
         }
     }
-    md += &table(
+    table(
         &[
             "wall",
             "t (s)",
@@ -207,7 +217,12 @@ pub fn report(out: &Path) -> Result<String> {
             "mean speed down the slope (m/s)",
         ],
         &rows,
-    );
+    )
+}
+
+/// The split by face of the water that left the roof, per model, under the roof's area shares
+/// and the expected split of a vertical drop.
+fn split_table(results: &[MountainResult]) -> String {
     let pct = |v: &[f64; 4]| v.map(|s| format!("{:.1} %", 100.0 * s));
     let mut rows = Vec::new();
     for (label, v) in [
@@ -219,7 +234,7 @@ pub fn report(out: &Path) -> Result<String> {
         r.extend(["".into(), "".into(), "".into(), "".into()]);
         rows.push(r);
     }
-    for r in &results {
+    for r in results {
         let mut row = vec![r.model.name().to_string()];
         row.extend(pct(&r.split));
         row.push(format!("{:.1} %", 100.0 * r.left_roof));
@@ -228,7 +243,6 @@ pub fn report(out: &Path) -> Result<String> {
         row.push(r.inside_walls.to_string());
         rows.push(row);
     }
-    let _ = writeln!(md, "\nSplit of the water that left the roof, by face:\n");
     let mut header = vec![""];
     header.extend(FACES);
     header.extend([
@@ -237,11 +251,15 @@ pub fn report(out: &Path) -> Result<String> {
         "guard crossings",
         "inside walls",
     ]);
-    md += &table(&header, &rows);
-    let _ = writeln!(md);
-    // The paper's Fig. 8 side by side: both models at 0.68 s from the side.
+    table(&header, &rows)
+}
+
+/// Renders the pictures and returns their Markdown: the paper's Fig. 8 side by side (both
+/// models at 0.68 s from the side, stacked), then each model at each picture time, side and top.
+fn figures(out: &Path, results: &[MountainResult]) -> Result<String> {
+    let mut md = String::new();
     let mut fig = Vec::new();
-    for r in &results {
+    for r in results {
         let dir = out.join(r.model.name());
         let n = (TIMES[0] * FRAME_RATE).round() as usize;
         fig.extend(render_run(
@@ -257,7 +275,7 @@ pub fn report(out: &Path) -> Result<String> {
         "![reconstructed (top) and particle walls (bottom) at {} s](fig8_side.png)\n",
         TIMES[0]
     );
-    for r in &results {
+    for r in results {
         let dir = out.join(r.model.name());
         for t in TIMES {
             for view in [View::Side, View::Top] {
