@@ -101,6 +101,9 @@ pub fn pressure(alpha: f32, h: f32) -> f32 {
 mod tests {
     use super::*;
     use crate::sph::kernels::Kernels;
+    /// Relative tolerance of the closed forms against the quadratures: the largest error
+    /// measured over `ALPHAS` is 9e-6 (pressure at -0.7; the others 2e-6 or less).
+    const REL: f64 = 1e-4;
 
     /// Integral of f(|x_i - y|, z-component weight) over the wall region z < 0 for a particle at
     /// height d, done as a plain 2D quadrature over (z, rho) in cylindrical coordinates
@@ -131,6 +134,14 @@ mod tests {
 
     const ALPHAS: [f64; 9] = [-0.7, -0.3, -0.05, 0.0, 0.1, 0.3, 0.5, 0.8, 0.97];
 
+    /// `ours` agrees with the quadrature `num` to the relative tolerance `rel`, plus an absolute
+    /// `floor` (in units of the weight's scale) for rounding only: the weights fall to zero
+    /// like (1 - alpha)^4 or ^5, so a tolerance relative to the scale could not fail near
+    /// alpha = 1 (at 0.97 the density weight is 1e-7 rho0).
+    fn agrees(num: f64, ours: f64, rel: f64, floor: f64) -> bool {
+        (num - ours).abs() <= rel * num.abs() + floor
+    }
+
     #[test]
     fn density_weight_is_poly6_half_space_integral() {
         let (h, rho0) = (0.08f64, 1000.0);
@@ -140,7 +151,7 @@ mod tests {
                 * half_space_integral(h, alpha * h, |r, _| k.poly6.w_r2((r * r) as f32) as f64);
             let ours = density(alpha as f32, rho0 as f32) as f64;
             assert!(
-                (num - ours).abs() < 2e-3 * rho0,
+                agrees(num, ours, REL, 1e-9 * rho0),
                 "alpha {alpha}: {num} vs {ours}"
             );
         }
@@ -158,7 +169,7 @@ mod tests {
             let m1 = half_space_integral(h, alpha * h, |r, depth| depth * lap(r));
             let ours = viscosity_centroid_depth(alpha as f32) as f64;
             assert!(
-                (m1 / m0 / h - ours).abs() < 2e-3,
+                agrees(m1 / m0 / h, ours, REL, 1e-9),
                 "alpha {alpha}: {} vs {ours}",
                 m1 / m0 / h
             );
@@ -175,7 +186,7 @@ mod tests {
             let num = mu * half_space_integral(h, alpha * h, |r, _| k.visc.lap(r as f32) as f64);
             let ours = viscosity(alpha as f32, mu as f32, h as f32) as f64;
             assert!(
-                (num - ours).abs() < 2e-3 * scale,
+                agrees(num, ours, REL, 1e-9 * scale),
                 "alpha {alpha}: {num} vs {ours}"
             );
         }
@@ -197,7 +208,7 @@ mod tests {
             });
             let ours = pressure(alpha as f32, h as f32) as f64;
             assert!(
-                (num - ours).abs() < 3e-3 * scale,
+                agrees(num, ours, REL, 1e-9 * scale),
                 "alpha {alpha}: {num} vs {ours}"
             );
         }
@@ -212,7 +223,10 @@ mod tests {
                 k.spiky.magnitude(r as f32) as f64 * r / 3.0
             });
             let ours = gradient_moment(alpha as f32) as f64;
-            assert!((num - ours).abs() < 2e-3, "alpha {alpha}: {num} vs {ours}");
+            assert!(
+                agrees(num, ours, REL, 1e-9),
+                "alpha {alpha}: {num} vs {ours}"
+            );
         }
     }
 
@@ -239,7 +253,7 @@ mod tests {
             let ours = -(density_slope(alpha as f32, rho0 as f32) as f64) / h;
             let want = rho0 * plane;
             assert!(
-                (ours - want).abs() < 2e-3 * rho0 / h,
+                agrees(want, ours, REL, 1e-9 * rho0 / h),
                 "alpha {alpha}: {ours} vs {want}"
             );
         }
