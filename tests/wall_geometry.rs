@@ -1414,6 +1414,7 @@ fn tank_boundary(offset: f64) -> DiscreteBoundary {
 #[test]
 fn smooth_wall_weights_are_the_face_planes_along_a_face() {
     use polywall::wall::weights;
+    const REL: f32 = 1e-5;
     let (h, rho0) = (0.04f32, 1000.0f32);
     let mut rng = StdRng::seed_from_u64(11);
     for offset in [0.0, 0.01] {
@@ -1429,13 +1430,29 @@ fn smooth_wall_weights_are_the_face_planes_along_a_face() {
             let plane = boundary.query(p).unwrap();
             let smooth = boundary.smooth_weights(p, h, rho0).unwrap();
             let alpha = plane.d / h;
+            // Relative checks: the weights vanish like (1 - alpha)^4..5 and about 1 in 20 of
+            // these points has alpha > 0.95, where an absolute tolerance passes anything. The
+            // blend differs from one plane by f32 rounding only: measured 4.5e-7 at most.
+            let close =
+                |got: f32, want: f32, floor: f32| (got - want).abs() <= REL * want.abs() + floor;
+            let density = weights::density(alpha, rho0);
             assert!(
-                (smooth.density - weights::density(alpha, rho0)).abs() < 1e-3,
-                "{p}"
+                close(smooth.density, density, 1e-12 * rho0),
+                "{p} (alpha {alpha}): density {} vs {density}",
+                smooth.density
             );
             let grad = plane.normal * (weights::density_slope(alpha, rho0) / h);
-            assert!((smooth.density_grad - grad).length() < 1e-3 * grad.length().max(1.0));
-            assert!((smooth.moment - weights::gradient_moment(alpha)).abs() < 1e-6);
+            assert!(
+                (smooth.density_grad - grad).length() <= REL * grad.length() + 1e-12 * rho0 / h,
+                "{p} (alpha {alpha}): gradient {} vs {grad}",
+                smooth.density_grad
+            );
+            let moment = weights::gradient_moment(alpha);
+            assert!(
+                close(smooth.moment, moment, 1e-12),
+                "{p} (alpha {alpha}): moment {} vs {moment}",
+                smooth.moment
+            );
         }
     }
 }
