@@ -203,6 +203,26 @@ fn bottom_heights(f: &Frame, s: DVec3, u: DVec3, n: DVec3, cell: f64) -> (f64, f
 /// The full experiment: theta 10, 20, 30 deg, each at phi 0 and 17 deg, both wall models.
 pub fn report(out: &Path) -> Result<String> {
     let radius = 0.0025;
+    let (results, no_slip) = run_all(out, radius)?;
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "# Inclined plane: centre-of-mass acceleration on a free-slip ramp\n"
+    );
+    let _ = writeln!(
+        md,
+        "A 6 x 6 x 4 cm block (r = {radius} m) released on the top face of a solid box tilted by theta about y and turned by phi about the vertical (phi = 17 deg lines the slope up with no voxel axis). Acceleration: least-squares slope of the centre-of-mass velocity along the slope, from {T_START} s until the first frame with a particle within h of the face's border. Bottom height: the lowest particle above the face per 2r x 2r patch, mean and standard deviation over the patches (a staircase shows as a large deviation). Guard crossings: motions the exact mesh test had to stop. The last two rows repeat the 20 deg / 17 deg ramp with no slip, for comparison: there the wall's friction slows the block and g sin theta is only a reference.\n"
+    );
+    md += &results_table(&results, &no_slip, radius);
+    velocity_plot(&results).save(&out.join("slope_velocity.png"))?;
+    let _ = writeln!(md, "\n![velocity along the slope](slope_velocity.png)\n");
+    md += &iso_pictures(out)?;
+    Ok(md)
+}
+
+/// Runs every free-slip ramp (theta 10, 20, 30 deg at phi 0 and 17 deg) and the no-slip
+/// 20 deg / 17 deg ramp, each with both wall models, into sub-directories of `out`.
+fn run_all(out: &Path, radius: f64) -> Result<(Vec<SlopeResult>, Vec<SlopeResult>)> {
     let mut results = Vec::new();
     for theta in [10.0, 20.0, 30.0] {
         for phi in [0.0, 17.0] {
@@ -227,18 +247,15 @@ pub fn report(out: &Path) -> Result<String> {
         let dir = out.join(format!("theta20_phi17_no-slip_{}", model.name()));
         no_slip.push(measure(ramp, model, radius, &dir)?);
     }
-    let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "# Inclined plane: centre-of-mass acceleration on a free-slip ramp\n"
-    );
-    let _ = writeln!(
-        md,
-        "A 6 x 6 x 4 cm block (r = {radius} m) released on the top face of a solid box tilted by theta about y and turned by phi about the vertical (phi = 17 deg lines the slope up with no voxel axis). Acceleration: least-squares slope of the centre-of-mass velocity along the slope, from {T_START} s until the first frame with a particle within h of the face's border. Bottom height: the lowest particle above the face per 2r x 2r patch, mean and standard deviation over the patches (a staircase shows as a large deviation). Guard crossings: motions the exact mesh test had to stop. The last two rows repeat the 20 deg / 17 deg ramp with no slip, for comparison: there the wall's friction slows the block and g sin theta is only a reference.\n"
-    );
+    Ok((results, no_slip))
+}
+
+/// One row per run: the ramp, the wall model, the measured against the analytic acceleration,
+/// the fit window, the bottom layer's height and the guard crossings.
+fn results_table(results: &[SlopeResult], no_slip: &[SlopeResult], radius: f64) -> String {
     let rows: Vec<Vec<String>> = results
         .iter()
-        .chain(&no_slip)
+        .chain(no_slip)
         .map(|r| {
             vec![
                 match r.ramp.slip {
@@ -259,7 +276,7 @@ pub fn report(out: &Path) -> Result<String> {
             ]
         })
         .collect();
-    md += &table(
+    table(
         &[
             "slip",
             "theta (deg)",
@@ -275,8 +292,13 @@ pub fn report(out: &Path) -> Result<String> {
             "guard crossings",
         ],
         &rows,
-    );
-    let plot = LinePlot {
+    )
+}
+
+/// Centre-of-mass velocity along the slope against time, the phi = 17 deg runs: one colour
+/// per theta, the particle walls darker and dashed, g sin(theta) t dashed grey.
+fn velocity_plot(results: &[SlopeResult]) -> LinePlot {
+    LinePlot {
         title: "velocity along the slope, phi = 17 deg".into(),
         x_label: "t (s)".into(),
         y_label: "v (m/s)".into(),
@@ -310,9 +332,13 @@ pub fn report(out: &Path) -> Result<String> {
                 }
             })
             .collect(),
-    };
-    plot.save(&out.join("slope_velocity.png"))?;
-    let _ = writeln!(md, "\n![velocity along the slope](slope_velocity.png)\n");
+    }
+}
+
+/// Each wall model's 20 deg / 17 deg free-slip run at 0.2 s, seen from the iso view: renders
+/// it and returns the Markdown that shows it.
+fn iso_pictures(out: &Path) -> Result<String> {
+    let mut md = String::new();
     for model in BoundaryMethod::BOTH {
         let dir = out.join(format!("theta20_phi17_{}", model.name()));
         let img = render_run(
