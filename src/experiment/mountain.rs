@@ -300,21 +300,83 @@ fn figures(out: &Path, results: &[MountainResult]) -> Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::wall::TriMesh;
 
-    /// The roof height formula meets the mesh: apex, base edges, and a face's plane through the
-    /// apex and its base edge.
+    /// The face of the shipped mesh a triangle belongs to, from its normal's horizontal part
+    /// (the +x face leans towards +x), in the order of `FACES`.
+    fn face_of_normal(n: DVec3) -> usize {
+        if n.x.abs() > n.y.abs() {
+            if n.x > 0.0 {
+                0
+            } else {
+                1
+            }
+        } else if n.y > 0.0 {
+            2
+        } else {
+            3
+        }
+    }
+
+    /// The height at (x, y) of the triangle whose footprint holds (x, y), with that triangle;
+    /// `None` where none does.
+    fn mesh_height(mesh: &TriMesh, x: f64, y: f64) -> Option<(f64, u32)> {
+        (0..mesh.triangles.len() as u32).find_map(|t| {
+            let [a, b, c] = mesh.corners(t);
+            let det = (b.x - a.x) * (c.y - a.y) - (c.x - a.x) * (b.y - a.y);
+            let u = ((x - a.x) * (c.y - a.y) - (c.x - a.x) * (y - a.y)) / det;
+            let v = ((b.x - a.x) * (y - a.y) - (x - a.x) * (b.y - a.y)) / det;
+            (u >= 0.0 && v >= 0.0 && u + v <= 1.0)
+                .then_some((a.z + u * (b.z - a.z) + v * (c.z - a.z), t))
+        })
+    }
+
+    /// The analytic roof that the measurements use against the shipped mesh
+    /// (examples/mountain/mountain.obj, read from disk): over a grid of the footprint, the
+    /// height of the mesh triangle above each point is `roof(x, y)` and that triangle is the
+    /// face `face_of` names; each face's share of the mesh's triangle area is `area_shares`.
+    /// The loader reads coordinates as f32 (a relative 6e-8), hence 1e-6 tolerances.
     #[test]
     fn roof_matches_the_mesh() {
-        assert_eq!(roof(0.0, 0.0), APEX);
-        assert!(roof(HALF_X, 0.05).abs() < 1e-12);
-        // midpoint of the +x face's triangle (apex, (0.22, -0.14), (0.22, 0.14)) lies on it
-        let c = (DVec3::new(0.0, 0.0, APEX)
-            + DVec3::new(HALF_X, -HALF_Y, 0.0)
-            + DVec3::new(HALF_X, HALF_Y, 0.0))
-            / 3.0;
-        assert!((roof(c.x, c.y) - c.z).abs() < 1e-12);
-        assert_eq!(face_of(c.x, c.y), 0);
-        let s: f64 = area_shares().iter().sum();
-        assert!((s - 1.0).abs() < 1e-12);
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/mountain/mountain.obj");
+        let mesh = TriMesh::load(&path).unwrap();
+        let n = 40;
+        let mut per_face = [0usize; 4];
+        for i in 0..n {
+            for j in 0..n {
+                // cell centres of an n x n grid: none on a ridge (|x| / HALF_X = |y| / HALF_Y)
+                let x = HALF_X * (2.0 * (i as f64 + 0.5) / n as f64 - 1.0);
+                let y = HALF_Y * (2.0 * (j as f64 + 0.37) / n as f64 - 1.0);
+                let (z, t) = mesh_height(&mesh, x, y)
+                    .unwrap_or_else(|| panic!("no mesh triangle over ({x}, {y})"));
+                assert!(
+                    (z - roof(x, y)).abs() < 1e-6 * APEX,
+                    "({x}, {y}): mesh {z} vs roof {}",
+                    roof(x, y)
+                );
+                let face = face_of_normal(mesh.triangle_normal(t));
+                assert_eq!(face_of(x, y), face, "({x}, {y})");
+                per_face[face] += 1;
+            }
+        }
+        assert!(per_face.iter().all(|&c| c > 0), "{per_face:?}");
+        let mut area = [0.0; 4];
+        for t in 0..mesh.triangles.len() as u32 {
+            let [a, b, c] = mesh.corners(t);
+            area[face_of_normal(mesh.triangle_normal(t))] += 0.5 * (b - a).cross(c - a).length();
+        }
+        let total: f64 = area.iter().sum();
+        for (k, (share, want)) in area
+            .map(|a| a / total)
+            .iter()
+            .zip(area_shares())
+            .enumerate()
+        {
+            assert!(
+                (share - want).abs() < 1e-6,
+                "{}: mesh area share {share} vs {want}",
+                FACES[k]
+            );
+        }
     }
 }
