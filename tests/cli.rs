@@ -110,6 +110,7 @@ fn rejects_an_unknown_key_naming_it() {
     assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
 }
 
+/// A value of the wrong type is reported at its file, line and value; a NaN by its key.
 #[test]
 fn rejects_a_wrong_type_and_a_nan() {
     let dir = temp_dir("type");
@@ -117,7 +118,13 @@ fn rejects_a_wrong_type_and_a_nan() {
         &dir,
         &SMALL.replace("duration = 0.05", "duration = \"long\""),
     );
-    assert!(!ok && err.contains("line 4"), "{err}");
+    assert!(!ok && err.contains("scene.toml: line 4"), "{err}");
+    let (ok, err) = run_scene(&dir, &SMALL.replace("frame_rate = 40", WRONG_CFL));
+    assert!(
+        !ok && err.contains("scene.toml: line 6") && err.contains("\"fast\""),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
     let (ok, err) = run_scene(
         &dir,
         &SMALL.replace("particle_radius = 0.01", "particle_radius = nan"),
@@ -125,12 +132,30 @@ fn rejects_a_wrong_type_and_a_nan() {
     assert!(!ok && err.contains("particle_radius"), "{err}");
 }
 
+/// `cfl` given as a string, on line 6 of the scene.
+const WRONG_CFL: &str = "frame_rate = 40\ncfl = \"fast\"";
+
+/// The wrong-type message should also name the key, not only its line and value.
+#[test]
+#[ignore = "measured: 'error: scene.toml: line 6, column 7: invalid type: string \"fast\", expected f64' names the line but not the key cfl; the message comes from Scene::from_toml (src/scene.rs)"]
+fn a_wrong_type_error_names_the_key() {
+    let dir = temp_dir("type_key");
+    let (ok, err) = run_scene(&dir, &SMALL.replace("frame_rate = 40", WRONG_CFL));
+    assert!(
+        !ok && err.contains("cfl") && err.contains("line 6"),
+        "{err}"
+    );
+}
+
+/// A mesh file that is not there is reported as unreadable, naming the file; a mesh with an
+/// edge shared by three triangles as non-manifold.
 #[test]
 fn rejects_a_missing_and_a_non_manifold_mesh() {
     let dir = temp_dir("mesh");
     let scene = format!("{SMALL}\n[[wall]]\nmesh = \"fin.obj\"\n");
     let (ok, err) = run_scene(&dir, &scene);
-    assert!(!ok && err.contains("fin.obj"), "{err}");
+    assert!(!ok && err.contains("fin.obj: cannot read"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
     // three triangles share the edge (1, 2)
     std::fs::write(
         dir.join("fin.obj"),
@@ -250,10 +275,26 @@ fn bench_reports_the_peer_dam_break_as_json() {
     assert_eq!(report["particles"], 1000);
     assert!((report["particle_radius"].as_f64().unwrap() - 0.06).abs() < 1e-12);
     assert_eq!(report["steps"], 2);
+    // The phases are timed inside each step: every one is measured (non-zero) and together
+    // they are most of the step's time, never more. The rate is particles over the median step.
     let phases = report["seconds_per_step_by_phase"].as_object().unwrap();
     assert_eq!(phases.len(), 5);
-    assert!(phases.values().all(|s| s.as_f64().unwrap() >= 0.0));
-    assert!(report["particle_steps_per_second"].as_f64().unwrap() > 0.0);
+    assert!(
+        phases.values().all(|s| s.as_f64().unwrap() > 0.0),
+        "{phases:?}"
+    );
+    let phase_sum: f64 = phases.values().map(|s| s.as_f64().unwrap()).sum();
+    let mean_step = report["mean_seconds_per_step"].as_f64().unwrap();
+    assert!(
+        phase_sum <= mean_step * (1.0 + 1e-9) && phase_sum > 0.5 * mean_step,
+        "phases sum to {phase_sum} s of a {mean_step} s step"
+    );
+    let median_step = report["seconds_per_step"].as_f64().unwrap();
+    let rate = report["particle_steps_per_second"].as_f64().unwrap();
+    assert!(
+        (rate * median_step / 1000.0 - 1.0).abs() < 1e-9,
+        "{rate} particle-steps/s at {median_step} s per step"
+    );
 
     let bad = polywall()
         .args(["bench", "--particles", "0"])
