@@ -73,8 +73,10 @@ fn hydrostatic_density_profile_is_at_rest_density() {
 
 /// The mountain at r = 3 mm (1,000 particles): with the reconstructed wall nothing stalls on the
 /// slopes by 0.83 s, and the water leaves the roof split between the faces as a vertical drop of
-/// the block lands (its footprint divided by the ridges), which is symmetric in +-x and +-y.
-/// No particle of either model ends inside a wall.
+/// the block lands (its footprint divided by the ridges), which is symmetric in +-x and +-y:
+/// each face within 15 % of its expected share (measured: +x 0.169, -x 0.162, +y 0.335,
+/// -y 0.334 against 0.16, 0.16, 0.34, 0.34, at most 5.6 % off). No particle of either model
+/// ends inside a wall.
 #[test]
 fn mountain_drop_runs_off_and_splits_symmetrically() {
     for model in BoundaryMethod::BOTH {
@@ -97,8 +99,9 @@ fn mountain_drop_runs_off_and_splits_symmetrically() {
             assert!(r.left_roof > 0.9, "{}", r.left_roof);
             for k in 0..4 {
                 assert!(
-                    (r.split[k] - r.landing[k]).abs() < 0.05,
-                    "{:?} vs {:?}",
+                    (r.split[k] - r.landing[k]).abs() < 0.15 * r.landing[k],
+                    "{}: {:?} vs {:?}",
+                    mountain::FACES[k],
                     r.split,
                     r.landing
                 );
