@@ -188,8 +188,18 @@ pub fn report(out: &Path) -> Result<String> {
     let mut md = String::new();
     let _ = writeln!(md, "# Mountain (the seed paper's Fig. 8)\n");
     let _ = writeln!(md, "A 6 cm water cube (r = {radius} m) dropped 1 cm above the apex of the 4-triangle roof (0.44 x 0.28 x 0.08 m, an open shell), a box tank below. \"On the slopes\": over the footprint, above the roof and within 2h of it; speed: mean velocity component down the face each particle is over. Split: at {duration} s, the water that has left the roof, by the face it was last over; expected: the block's footprint divided by the ridges (where a vertical drop lands).\n");
+    md += &slopes_table(&results);
+    let _ = writeln!(md, "\nSplit of the water that left the roof, by face:\n");
+    md += &split_table(&results);
+    let _ = writeln!(md);
+    md += &figures(out, &results)?;
+    Ok(md)
+}
+
+/// Per model and picture time: the fraction of the water on the slopes and its speed down them.
+fn slopes_table(results: &[MountainResult]) -> String {
     let mut rows = Vec::new();
-    for r in &results {
+    for r in results {
         for (k, &(frac, speed)) in r.on_slopes.iter().enumerate() {
             rows.push(vec![
                 r.model.name().to_string(),
@@ -199,7 +209,7 @@ pub fn report(out: &Path) -> Result<String> {
             ]);
         }
     }
-    md += &table(
+    table(
         &[
             "wall",
             "t (s)",
@@ -207,7 +217,12 @@ pub fn report(out: &Path) -> Result<String> {
             "mean speed down the slope (m/s)",
         ],
         &rows,
-    );
+    )
+}
+
+/// The split by face of the water that left the roof, per model, under the roof's area shares
+/// and the expected split of a vertical drop.
+fn split_table(results: &[MountainResult]) -> String {
     let pct = |v: &[f64; 4]| v.map(|s| format!("{:.1} %", 100.0 * s));
     let mut rows = Vec::new();
     for (label, v) in [
@@ -219,7 +234,7 @@ pub fn report(out: &Path) -> Result<String> {
         r.extend(["".into(), "".into(), "".into(), "".into()]);
         rows.push(r);
     }
-    for r in &results {
+    for r in results {
         let mut row = vec![r.model.name().to_string()];
         row.extend(pct(&r.split));
         row.push(format!("{:.1} %", 100.0 * r.left_roof));
@@ -228,7 +243,6 @@ pub fn report(out: &Path) -> Result<String> {
         row.push(r.inside_walls.to_string());
         rows.push(row);
     }
-    let _ = writeln!(md, "\nSplit of the water that left the roof, by face:\n");
     let mut header = vec![""];
     header.extend(FACES);
     header.extend([
@@ -237,11 +251,15 @@ pub fn report(out: &Path) -> Result<String> {
         "guard crossings",
         "inside walls",
     ]);
-    md += &table(&header, &rows);
-    let _ = writeln!(md);
-    // The paper's Fig. 8 side by side: both models at 0.68 s from the side.
+    table(&header, &rows)
+}
+
+/// Renders the pictures and returns their Markdown: the paper's Fig. 8 side by side (both
+/// models at 0.68 s from the side, stacked), then each model at each picture time, side and top.
+fn figures(out: &Path, results: &[MountainResult]) -> Result<String> {
+    let mut md = String::new();
     let mut fig = Vec::new();
-    for r in &results {
+    for r in results {
         let dir = out.join(r.model.name());
         let n = (TIMES[0] * FRAME_RATE).round() as usize;
         fig.extend(render_run(
@@ -257,7 +275,7 @@ pub fn report(out: &Path) -> Result<String> {
         "![reconstructed (top) and particle walls (bottom) at {} s](fig8_side.png)\n",
         TIMES[0]
     );
-    for r in &results {
+    for r in results {
         let dir = out.join(r.model.name());
         for t in TIMES {
             for view in [View::Side, View::Top] {
@@ -282,21 +300,83 @@ pub fn report(out: &Path) -> Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::wall::TriMesh;
 
-    /// The roof height formula meets the mesh: apex, base edges, and a face's plane through the
-    /// apex and its base edge.
+    /// The face of the shipped mesh a triangle belongs to, from its normal's horizontal part
+    /// (the +x face leans towards +x), in the order of `FACES`.
+    fn face_of_normal(n: DVec3) -> usize {
+        if n.x.abs() > n.y.abs() {
+            if n.x > 0.0 {
+                0
+            } else {
+                1
+            }
+        } else if n.y > 0.0 {
+            2
+        } else {
+            3
+        }
+    }
+
+    /// The height at (x, y) of the triangle whose footprint holds (x, y), with that triangle;
+    /// `None` where none does.
+    fn mesh_height(mesh: &TriMesh, x: f64, y: f64) -> Option<(f64, u32)> {
+        (0..mesh.triangles.len() as u32).find_map(|t| {
+            let [a, b, c] = mesh.corners(t);
+            let det = (b.x - a.x) * (c.y - a.y) - (c.x - a.x) * (b.y - a.y);
+            let u = ((x - a.x) * (c.y - a.y) - (c.x - a.x) * (y - a.y)) / det;
+            let v = ((b.x - a.x) * (y - a.y) - (x - a.x) * (b.y - a.y)) / det;
+            (u >= 0.0 && v >= 0.0 && u + v <= 1.0)
+                .then_some((a.z + u * (b.z - a.z) + v * (c.z - a.z), t))
+        })
+    }
+
+    /// The analytic roof that the measurements use against the shipped mesh
+    /// (examples/mountain/mountain.obj, read from disk): over a grid of the footprint, the
+    /// height of the mesh triangle above each point is `roof(x, y)` and that triangle is the
+    /// face `face_of` names; each face's share of the mesh's triangle area is `area_shares`.
+    /// The loader reads coordinates as f32 (a relative 6e-8), hence 1e-6 tolerances.
     #[test]
     fn roof_matches_the_mesh() {
-        assert_eq!(roof(0.0, 0.0), APEX);
-        assert!(roof(HALF_X, 0.05).abs() < 1e-12);
-        // midpoint of the +x face's triangle (apex, (0.22, -0.14), (0.22, 0.14)) lies on it
-        let c = (DVec3::new(0.0, 0.0, APEX)
-            + DVec3::new(HALF_X, -HALF_Y, 0.0)
-            + DVec3::new(HALF_X, HALF_Y, 0.0))
-            / 3.0;
-        assert!((roof(c.x, c.y) - c.z).abs() < 1e-12);
-        assert_eq!(face_of(c.x, c.y), 0);
-        let s: f64 = area_shares().iter().sum();
-        assert!((s - 1.0).abs() < 1e-12);
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/mountain/mountain.obj");
+        let mesh = TriMesh::load(&path).unwrap();
+        let n = 40;
+        let mut per_face = [0usize; 4];
+        for i in 0..n {
+            for j in 0..n {
+                // cell centres of an n x n grid: none on a ridge (|x| / HALF_X = |y| / HALF_Y)
+                let x = HALF_X * (2.0 * (i as f64 + 0.5) / n as f64 - 1.0);
+                let y = HALF_Y * (2.0 * (j as f64 + 0.37) / n as f64 - 1.0);
+                let (z, t) = mesh_height(&mesh, x, y)
+                    .unwrap_or_else(|| panic!("no mesh triangle over ({x}, {y})"));
+                assert!(
+                    (z - roof(x, y)).abs() < 1e-6 * APEX,
+                    "({x}, {y}): mesh {z} vs roof {}",
+                    roof(x, y)
+                );
+                let face = face_of_normal(mesh.triangle_normal(t));
+                assert_eq!(face_of(x, y), face, "({x}, {y})");
+                per_face[face] += 1;
+            }
+        }
+        assert!(per_face.iter().all(|&c| c > 0), "{per_face:?}");
+        let mut area = [0.0; 4];
+        for t in 0..mesh.triangles.len() as u32 {
+            let [a, b, c] = mesh.corners(t);
+            area[face_of_normal(mesh.triangle_normal(t))] += 0.5 * (b - a).cross(c - a).length();
+        }
+        let total: f64 = area.iter().sum();
+        for (k, (share, want)) in area
+            .map(|a| a / total)
+            .iter()
+            .zip(area_shares())
+            .enumerate()
+        {
+            assert!(
+                (share - want).abs() < 1e-6,
+                "{}: mesh area share {share} vs {want}",
+                FACES[k]
+            );
+        }
     }
 }
