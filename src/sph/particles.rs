@@ -13,6 +13,9 @@ pub struct Particles {
     pub rho: Vec<f32>,
     pub pressure: Vec<f32>,
     pub id: Vec<u32>,
+    /// One above every id handed out so far: ids stay unique after [`Particles::retain`]
+    /// removed particles (the emitter follows its last layer by id).
+    next_id: u32,
 }
 
 impl Particles {
@@ -24,8 +27,14 @@ impl Particles {
         self.pos.is_empty()
     }
 
+    /// The id the next [`Particles::push`] hands out.
+    pub fn next_id(&self) -> u32 {
+        self.next_id.max(self.id.len() as u32)
+    }
+
     pub fn push(&mut self, pos: Vec3A, vel: Vec3A, rho0: f32) {
-        let id = self.id.len() as u32;
+        let id = self.next_id();
+        self.next_id = id + 1;
         self.pos.push(pos);
         self.vel.push(vel);
         self.acc.push(Vec3A::ZERO);
