@@ -336,6 +336,15 @@ impl Scene {
         }
         if let Auto::Value(g) = s.wall_gap {
             positive("simulation.wall_gap", g)?;
+            // the guard and the start lattice look for wall planes within the kernel support
+            // only; a larger gap means nothing there and makes the mesh search around every
+            // lattice site slow (10 m: 70 s for 800 sites)
+            let h = 4.0 * s.particle_radius;
+            if g >= h {
+                return Err(format!(
+                    "simulation.wall_gap must be below the kernel support h = 4 particle_radius = {h} m, got {g}"
+                ));
+            }
         }
         if let Some(d) = &s.domain {
             check_box("simulation.domain", d)?;
