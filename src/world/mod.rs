@@ -1,10 +1,12 @@
 //! Turns a [`Scene`] into a ready [`Simulation`]: the resolution and parameters, the walls
-//! ([`walls`]), the initial fluid lattice, the emitters ([`emitter`]) and the domain.
+//! ([`walls`]), the initial fluid lattice, the emitters ([`emitter`]) and the domain, after
+//! the scene's size was estimated and checked ([`size`]).
 
 pub mod emitter;
+pub mod size;
 pub mod walls;
 
-use anyhow::{bail, Result};
+use anyhow::{anyhow, bail, Result};
 use glam::{DVec3, Vec3A};
 
 use crate::boundary::{box_corners, Wall};
@@ -41,13 +43,15 @@ impl Simulation {
         let res = Resolution::new(sim.particle_radius, scene.fluid.density);
         // Walls first: the fluid lattice is cut against them.
         let mut warnings = Vec::new();
-        let walls = walls::build_walls(scene, &res, &mut warnings)?;
+        let placed = walls::place_walls(scene, &res, &mut warnings)?;
+        check_sizes(scene, &res, sim.duration, &placed)?;
+        let walls = walls::build_walls(scene, placed, &res)?;
         let wall_gap = match sim.wall_gap {
             // r: particle centres half a spacing from the wall, as in the lattice itself
             Auto::Auto => res.radius,
             Auto::Value(g) => g,
         };
-        let (particles, dropped) = fill_blocks(scene, &walls, wall_gap as f32, &res)?;
+        let (particles, drops) = fill_blocks(scene, &walls, wall_gap as f32, &res)?;
         let bounds = scene_bounds(scene, &walls);
         let domain = match &sim.domain {
             Some(d) => (v3(d.min).as_vec3a(), v3(d.max).as_vec3a()),
@@ -57,6 +61,15 @@ impl Simulation {
                 ((lo - grow).as_vec3a(), (hi + grow).as_vec3a())
             }
         };
+        check_fluid_left(
+            scene,
+            &particles,
+            &drops,
+            &walls,
+            domain,
+            wall_gap,
+            &mut warnings,
+        )?;
         let sound_speed = match scene.fluid.speed_of_sound {
             Auto::Value(c) => c,
             Auto::Auto => auto_sound_speed(scene, &walls, bounds, res.h),
@@ -79,20 +92,46 @@ impl Simulation {
             pressure_terms: scene.fluid.pressure_terms,
             wall_density: sim.wall_density,
         };
-        let emitters = scene
+        let emitters: Vec<Emitter> = scene
             .emitter
             .iter()
             .map(|e| Emitter::new(e, &res))
             .collect();
+        for (i, e) in emitters.iter().enumerate() {
+            e.check_placement(&format!("emitter[{i}]"), &walls, domain)
+                .map_err(|e| anyhow!(e))?;
+        }
         Ok(Simulation {
             solver: Solver::new(params, particles, walls, Box::new(Wcsph::default())),
             resolution: res,
             emitters,
             domain,
-            dropped_at_start: dropped,
+            dropped_at_start: drops.by_wall.iter().sum(),
             removed_outside: 0,
             warnings,
         })
+    }
+
+    /// Whether the run has lost all its fluid: no particle left, some removed for leaving the
+    /// domain, and no emitter that will add more (one is due while `time` < its `end`). Returns
+    /// the one-line report, None while there is fluid (or more to come). The run loop checks it
+    /// after each step (or frame) and stops with it: the rest of such a run is empty frames.
+    pub fn fluid_lost(&self) -> Option<String> {
+        let t = self.solver.time;
+        if !self.solver.particles.is_empty()
+            || self.removed_outside == 0
+            || self.emitters.iter().any(|e| t < e.end)
+        {
+            return None;
+        }
+        let (lo, hi) = self.domain;
+        Some(format!(
+            "all fluid is gone at t = {t:.4} s: {} particles left simulation.domain ({:?} .. {:?}) \
+             and no emitter adds more (a blow-up, or fluid flowing out of an open wall)",
+            self.removed_outside,
+            lo.to_array(),
+            hi.to_array()
+        ))
     }
 
     /// One solver step of at most `max_dt`, then emission and removal of escaped particles.
@@ -117,18 +156,29 @@ impl Simulation {
     }
 }
 
+/// Lattice sites of the fluid blocks and where they went.
+struct Drops {
+    /// Sites of all blocks' lattices.
+    sites: usize,
+    /// Sites dropped by each wall (the first that blocks a site counts it).
+    by_wall: Vec<usize>,
+}
+
 /// The fluid blocks' lattices (centres at min + r + 2r i), less the sites a wall blocks
-/// ([`Wall::blocks_start`]); returns the particles and how many sites were dropped.
+/// ([`Wall::blocks_start`]); returns the particles and how many sites each wall dropped.
 fn fill_blocks(
     scene: &Scene,
     walls: &[Wall],
     gap: f32,
     res: &Resolution,
-) -> Result<(Particles, usize)> {
+) -> Result<(Particles, Drops)> {
     let (r, spacing) = (res.radius, res.spacing);
     let rho0 = scene.fluid.density as f32;
     let mut particles = Particles::default();
-    let mut dropped = 0;
+    let mut drops = Drops {
+        sites: 0,
+        by_wall: vec![0; walls.len()],
+    };
     for b in &scene.fluid_block {
         let (lo, hi) = (v3(b.min), v3(b.max));
         let n = ((hi - lo) / spacing + 1e-6).floor().as_uvec3();
@@ -145,8 +195,9 @@ fn fill_blocks(
                     let p =
                         lo + DVec3::splat(r) + DVec3::new(i as f64, j as f64, k as f64) * spacing;
                     let p = p.as_vec3a();
-                    if walls.iter().any(|w| w.blocks_start(p, gap)) {
-                        dropped += 1;
+                    drops.sites += 1;
+                    if let Some(j) = walls.iter().position(|w| w.blocks_start(p, gap)) {
+                        drops.by_wall[j] += 1;
                         continue;
                     }
                     particles.push(p, v3(b.velocity).as_vec3a(), rho0);
@@ -154,7 +205,103 @@ fn fill_blocks(
             }
         }
     }
-    Ok((particles, dropped))
+    Ok((particles, drops))
+}
+
+/// `wall[i] (label)`, or the label alone where it already starts with `wall[i]` (box walls).
+fn wall_name(i: usize, label: &str) -> String {
+    let key = format!("wall[{i}]");
+    if label.starts_with(&key) {
+        label.to_string()
+    } else {
+        format!("{key} ({label})")
+    }
+}
+
+/// Refuses a run that would start without fluid: every lattice site dropped by the walls or
+/// outside the domain, and no emitter to bring more. The error says how many sites there
+/// were and who took them; a partial loss to the domain is a warning.
+fn check_fluid_left(
+    scene: &Scene,
+    particles: &Particles,
+    drops: &Drops,
+    walls: &[Wall],
+    (lo, hi): (Vec3A, Vec3A),
+    wall_gap: f64,
+    warnings: &mut Vec<String>,
+) -> Result<()> {
+    let outside = particles
+        .pos
+        .iter()
+        .filter(|p| p.cmplt(lo).any() || p.cmpgt(hi).any())
+        .count();
+    let domain = format!(
+        "simulation.domain ({:?} .. {:?})",
+        lo.to_array(),
+        hi.to_array()
+    );
+    if particles.len() > outside {
+        if outside > 0 {
+            warnings.push(format!(
+                "{outside} of the {} fluid particles start outside {domain}; they are removed \
+                 at the first step",
+                particles.len()
+            ));
+        }
+        return Ok(());
+    }
+    let mut why: Vec<String> = drops
+        .by_wall
+        .iter()
+        .zip(walls)
+        .enumerate()
+        .filter(|(_, (&n, _))| n > 0)
+        .map(|(j, (&n, w))| format!("{n} by {}", wall_name(j, &w.label)))
+        .collect();
+    if outside > 0 {
+        why.push(format!("{outside} lie outside {domain}"));
+    }
+    let message = format!(
+        "of the {} lattice sites of the fluid blocks, none is left: {} (a wall drops a site \
+         inside its material or within its start gap, half of simulation.wall_gap = {wall_gap} m, \
+         2.3 r for boundary = \"particles\"); move the blocks into the fluid's side of the walls \
+         and the domain",
+        drops.sites,
+        why.join(", ")
+    );
+    if !scene.emitter.is_empty() {
+        // the jets bring the fluid
+        if drops.sites > 0 {
+            warnings.push(message);
+        }
+        return Ok(());
+    }
+    bail!("no fluid to simulate: {message}")
+}
+
+/// Estimates the scene's size from its numbers and placed meshes ([`size`]) and refuses it,
+/// before anything big is allocated, when it is above a limit or the available memory.
+fn check_sizes(
+    scene: &Scene,
+    res: &Resolution,
+    duration: f64,
+    placed: &[walls::PlacedWall],
+) -> Result<()> {
+    let sizes: Vec<size::WallSize> = placed
+        .iter()
+        .zip(&scene.wall)
+        .enumerate()
+        .map(|(index, (p, w))| size::WallSize {
+            index,
+            label: &p.label,
+            mesh: &p.mesh,
+            voxel_size: p.voxel_size,
+            particles: w.boundary == crate::boundary::BoundaryMethod::Particles,
+        })
+        .collect();
+    size::SizeEstimate::new(scene, res, duration, &sizes)
+        .check(scene, &sizes, size::available_memory())
+        .map_err(|e| anyhow!(e))
 }
 
 /// Bounds of everything in the scene: walls over their motion, fluid blocks, emitters.

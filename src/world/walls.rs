@@ -8,38 +8,61 @@ use crate::boundary::particle_wall::ParticleWall;
 use crate::boundary::polygon_wall::PolygonWall;
 use crate::boundary::{BoundaryMethod, BoundaryModel, Wall};
 use crate::motion::{rotation_from_deg, Keyframe, Motion};
-use crate::scene::{Auto, KindSpec, MotionSpec, Scene, WallSpec};
+use crate::scene::{KindSpec, MotionSpec, Scene, WallSpec};
 use crate::sph::kernels::Kernels;
 use crate::sph::resolution::Resolution;
 use crate::wall::topology::Topology;
 use crate::wall::{DiscreteBoundary, TriMesh, WallKind};
 
+use super::size::voxel_size;
+
 fn v3(a: [f64; 3]) -> DVec3 {
     DVec3::from_array(a)
 }
 
-/// Every wall of `scene`, in order; `warnings` collects what the user should know (one line
-/// each, naming the file).
-pub fn build_walls(
+/// A wall's mesh loaded and placed in the world (t = 0), its kind decided: all the size
+/// estimate needs, before the discrete boundary is built.
+pub struct PlacedWall {
+    pub label: String,
+    pub mesh: TriMesh,
+    pub kind: WallKind,
+    /// Voxel size a of the discrete boundary.
+    pub voxel_size: f64,
+}
+
+/// Every wall of `scene`, in order, loaded and placed; `warnings` collects what the user should
+/// know (one line each, naming the file).
+pub fn place_walls(
     scene: &Scene,
     res: &Resolution,
     warnings: &mut Vec<String>,
-) -> Result<Vec<Wall>> {
+) -> Result<Vec<PlacedWall>> {
     scene
         .wall
         .iter()
         .enumerate()
-        .map(|(i, w)| build_wall(scene, i, w, res, warnings))
+        .map(|(i, w)| place_wall(scene, i, w, res, warnings))
         .collect()
 }
 
-fn build_wall(
+/// The walls of `placed` (from [`place_walls`] of the same scene) with their discrete
+/// boundaries and boundary models.
+pub fn build_walls(scene: &Scene, placed: Vec<PlacedWall>, res: &Resolution) -> Result<Vec<Wall>> {
+    scene
+        .wall
+        .iter()
+        .zip(placed)
+        .map(|(w, p)| build_wall(w, p, res))
+        .collect()
+}
+
+fn place_wall(
     scene: &Scene,
     i: usize,
     w: &WallSpec,
     res: &Resolution,
     warnings: &mut Vec<String>,
-) -> Result<Wall> {
+) -> Result<PlacedWall> {
     let (mut mesh, label, default_kind) = match (&w.mesh, &w.box_) {
         (Some(path), _) => {
             let full = scene.resolve(path);
@@ -63,10 +86,6 @@ fn build_wall(
         (None, None) => unreachable!("validated"),
     };
     mesh.transform(w.scale, v3(w.rotate_deg), v3(w.translate));
-    let a = match w.voxel_size {
-        Auto::Auto => res.spacing,
-        Auto::Value(a) => a,
-    };
     let kind = match w.kind {
         KindSpec::Solid => WallKind::Solid,
         KindSpec::Container => WallKind::Container,
@@ -77,6 +96,21 @@ fn build_wall(
             WallKind::Shell
         }),
     };
+    Ok(PlacedWall {
+        label,
+        mesh,
+        kind,
+        voxel_size: voxel_size(w.voxel_size, res),
+    })
+}
+
+fn build_wall(w: &WallSpec, placed: PlacedWall, res: &Resolution) -> Result<Wall> {
+    let PlacedWall {
+        label,
+        mesh,
+        kind,
+        voxel_size: a,
+    } = placed;
     let boundary = DiscreteBoundary::build(&mesh, kind, a, w.k, res.h + a, &label)?;
     let model: Box<dyn BoundaryModel> = match w.boundary {
         BoundaryMethod::Reconstructed => Box::new(PolygonWall::new(&boundary)),
