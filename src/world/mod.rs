@@ -112,6 +112,25 @@ impl Simulation {
         })
     }
 
+    /// The size estimate of `scene` run for `duration` (the `--duration` override, or
+    /// `scene.simulation.duration`): loads and places the walls' meshes, allocates nothing
+    /// else. [`Simulation::from_scene`] checks the same estimate (at the scene's duration).
+    pub fn estimate_size(scene: &Scene, duration: f64) -> Result<size::SizeEstimate> {
+        let res = Resolution::new(scene.simulation.particle_radius, scene.fluid.density);
+        let placed = walls::place_walls(scene, &res, &mut Vec::new())?;
+        let sizes = wall_sizes(scene, &placed);
+        Ok(size::SizeEstimate::new(scene, &res, duration, &sizes))
+    }
+
+    /// Refuses `scene` run for `duration` where its size estimate exceeds a limit of
+    /// docs/scene.md ("Size limits") or the available memory; for a `--duration` that differs
+    /// from the scene's, which [`Simulation::from_scene`] checks.
+    pub fn check_size(scene: &Scene, duration: f64) -> Result<()> {
+        let res = Resolution::new(scene.simulation.particle_radius, scene.fluid.density);
+        let placed = walls::place_walls(scene, &res, &mut Vec::new())?;
+        check_sizes(scene, &res, duration, &placed)
+    }
+
     /// Whether the run has lost all its fluid: no particle left, some removed for leaving the
     /// domain, and no emitter that will add more (one is due while `time` < its `end`). Returns
     /// the one-line report, None while there is fluid (or more to come). The run loop checks it
@@ -287,7 +306,15 @@ fn check_sizes(
     duration: f64,
     placed: &[walls::PlacedWall],
 ) -> Result<()> {
-    let sizes: Vec<size::WallSize> = placed
+    let sizes = wall_sizes(scene, placed);
+    size::SizeEstimate::new(scene, res, duration, &sizes)
+        .check(scene, &sizes, size::available_memory())
+        .map_err(|e| anyhow!(e))
+}
+
+/// What the size estimate needs of each placed wall.
+fn wall_sizes<'a>(scene: &Scene, placed: &'a [walls::PlacedWall]) -> Vec<size::WallSize<'a>> {
+    placed
         .iter()
         .zip(&scene.wall)
         .enumerate()
@@ -298,10 +325,7 @@ fn check_sizes(
             voxel_size: p.voxel_size,
             particles: w.boundary == crate::boundary::BoundaryMethod::Particles,
         })
-        .collect();
-    size::SizeEstimate::new(scene, res, duration, &sizes)
-        .check(scene, &sizes, size::available_memory())
-        .map_err(|e| anyhow!(e))
+        .collect()
 }
 
 /// Bounds of everything in the scene: walls over their motion, fluid blocks, emitters.

@@ -77,7 +77,8 @@ impl SizeEstimate {
                 let disk = (std::f64::consts::PI * (e.radius / s + 1.0).powi(2))
                     .min((2.0 * per_side + 1.0).powi(2));
                 let active = (e.end.min(duration) - e.start).max(0.0);
-                disk * (e.speed / s * active).ceil()
+                // the disk is built even when the jet never emits
+                disk * (e.speed / s * active).ceil().max(1.0)
             })
             .collect();
         let reach = res.h;
