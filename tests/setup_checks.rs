@@ -267,3 +267,24 @@ fn a_domain_that_excludes_the_fluid_is_an_error() {
         "{e}"
     );
 }
+
+#[test]
+fn fluid_lost_reports_a_run_whose_particles_all_left_the_domain() {
+    let s = scene(
+        "[simulation]\nparticle_radius = 0.01\ngravity = [0, 0, 0]\n\
+         domain = { min = [-0.1, -0.1, -0.1], max = [0.3, 0.3, 0.3] }\n\
+         [[fluid_block]]\nmin = [0, 0, 0]\nmax = [0.1, 0.1, 0.1]\nvelocity = [50, 0, 0]\n",
+    );
+    let mut sim = Simulation::from_scene(&s).unwrap();
+    assert_eq!(sim.fluid_lost(), None, "fluid at the start");
+    while sim.solver.time < 0.05 && sim.fluid_lost().is_none() {
+        sim.step(0.05);
+    }
+    let why = sim
+        .fluid_lost()
+        .expect("all 125 particles left a 0.4 m domain at 50 m/s");
+    assert!(
+        why.contains("125 particles left simulation.domain"),
+        "{why}"
+    );
+}
