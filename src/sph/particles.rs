@@ -26,6 +26,11 @@ impl Particles {
         self.pos.is_empty()
     }
 
+    /// The id the next [`Particles::push`] hands out.
+    pub fn next_id(&self) -> u32 {
+        self.next_id.max(self.id.len() as u32)
+    }
+
     pub fn push(&mut self, pos: Vec3A, vel: Vec3A, rho0: f32) {
         let id = self.next_id;
         self.next_id += 1;
