@@ -217,12 +217,14 @@ fn real_main() -> Result<ExitCode> {
 /// `polywall run`: loads, checks and simulates a scene, with a line before and after; exits
 /// 130 when SIGINT or SIGTERM stopped it (after its current frame).
 fn run_scene(args: &RunArgs) -> Result<ExitCode> {
-    let scene = Scene::load(&args.scene)?;
+    let mut scene = Scene::load(&args.scene)?;
     if let Some(d) = args.duration {
         anyhow::ensure!(
             d.is_finite() && d >= 0.0,
             "--duration must be a number >= 0, got {d}"
         );
+        // the size checks, the auto domain and the walls' sweep follow the run's duration
+        scene.simulation.duration = d;
     }
     init_threads(args.threads.unwrap_or(scene.simulation.threads))?;
     let out_dir = args
@@ -280,7 +282,16 @@ fn run_scene(args: &RunArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// Starts the worker pool: 0 = all cores; more threads than cores only add contention
+/// (`--threads 10000` did not finish a 0.05 s run in 30 s), so they are clamped, with a note.
 fn init_threads(threads: usize) -> Result<()> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = if threads > cores {
+        eprintln!("note: {threads} threads requested, {cores} available; using {cores}");
+        cores
+    } else {
+        threads
+    };
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build_global()

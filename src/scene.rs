@@ -317,7 +317,10 @@ impl Scene {
                     let before = &text[..span.start.min(text.len())];
                     let line = before.matches('\n').count() + 1;
                     let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
-                    format!("line {line}, column {col}: {msg}")
+                    match key_at(before) {
+                        Some(key) => format!("line {line}, column {col}: {key}: {msg}"),
+                        None => format!("line {line}, column {col}: {msg}"),
+                    }
                 }
                 None => msg,
             }
@@ -425,6 +428,23 @@ fn finite3(key: &str, v: [f64; 3]) -> Result<(), String> {
     } else {
         Err(format!("{key} must be finite, got {v:?}"))
     }
+}
+
+/// The dotted key whose value starts at the end of `before` (the text of a TOML file up to an
+/// error's position): `key = ` on that line, under the last `[table]` or `[[table]]` header.
+fn key_at(before: &str) -> Option<String> {
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let (key, _) = before[line_start..].split_once('=')?;
+    let key = key.trim();
+    if key.is_empty() || key.contains(['{', '[', ',']) {
+        return None;
+    }
+    let table = before[..line_start].lines().rev().find_map(|l| {
+        let l = l.trim();
+        l.starts_with('[')
+            .then(|| l.trim_matches(|c| c == '[' || c == ']').trim().to_string())
+    });
+    Some(table.map_or_else(|| key.to_string(), |t| format!("{t}.{key}")))
 }
 
 fn check_emitter(key: &str, e: &EmitterSpec) -> Result<(), String> {

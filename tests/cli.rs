@@ -137,12 +137,11 @@ const WRONG_CFL: &str = "frame_rate = 40\ncfl = \"fast\"";
 
 /// The wrong-type message should also name the key, not only its line and value.
 #[test]
-#[ignore = "measured: 'error: scene.toml: line 6, column 7: invalid type: string \"fast\", expected f64' names the line but not the key cfl; the message comes from Scene::from_toml (src/scene.rs)"]
 fn a_wrong_type_error_names_the_key() {
     let dir = temp_dir("type_key");
     let (ok, err) = run_scene(&dir, &SMALL.replace("frame_rate = 40", WRONG_CFL));
     assert!(
-        !ok && err.contains("cfl") && err.contains("line 6"),
+        !ok && err.contains("simulation.cfl") && err.contains("line 6"),
         "{err}"
     );
 }

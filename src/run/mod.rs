@@ -218,7 +218,8 @@ pub fn run(sim: &mut Simulation, opts: &RunOptions) -> Result<Summary> {
             let max_dt = (t_frame - sim.solver.time) as f32;
             sim.step(max_dt.max(1e-9));
             progress.particle_steps += n;
-            if let Err(e) = check_physical(sim) {
+            let lost = sim.fluid_lost().map(|why| anyhow::anyhow!(why));
+            if let Some(e) = lost.or_else(|| check_physical(sim).err()) {
                 output.finish(sim, &progress, RunStatus::Failed, Some(e.to_string()))?;
                 return Err(e);
             }
