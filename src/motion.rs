@@ -29,6 +29,17 @@ pub enum Motion {
     /// rotations slerped, both at constant rate within a segment; held at the first key before
     /// it and at the last key after it.
     Keyframes { pivot: DVec3, keys: Vec<Keyframe> },
+    /// A sine about the placed pose, forever: s(t) = amplitude sin(2 pi frequency t + phase),
+    /// a displacement along the unit `axis` (m) or, with `rotation`, an angle about `axis`
+    /// through the pivot (rad).
+    Oscillation {
+        axis: DVec3,
+        amplitude: f64,
+        frequency: f64,
+        phase: f64,
+        rotation: bool,
+        pivot: DVec3,
+    },
 }
 
 /// One key of a keyframed motion: rotation about the pivot, then translation.
@@ -139,6 +150,30 @@ impl Motion {
                     pivot: *pivot,
                 }
             }
+            &Motion::Oscillation {
+                axis,
+                amplitude,
+                frequency,
+                phase,
+                rotation,
+                pivot,
+            } => {
+                let w = 2.0 * std::f64::consts::PI * frequency;
+                let s = amplitude * (w * t + phase).sin();
+                let rate = axis * (amplitude * w * (w * t + phase).cos());
+                let (turn, shift) = if rotation {
+                    (DQuat::from_scaled_axis(axis * s), DVec3::ZERO)
+                } else {
+                    (DQuat::IDENTITY, axis * s)
+                };
+                RigidState {
+                    rotation: turn,
+                    centre: pivot + shift,
+                    velocity: if rotation { DVec3::ZERO } else { rate },
+                    angular_velocity: if rotation { rate } else { DVec3::ZERO },
+                    pivot,
+                }
+            }
         }
     }
 
@@ -160,6 +195,19 @@ impl Motion {
                 let tau = (until.min(*end) - start).max(0.0);
                 v.length() + a.length() * tau + omega.length() * radius
             }
+            Motion::Oscillation {
+                amplitude,
+                frequency,
+                rotation,
+                ..
+            } => {
+                let peak = amplitude.abs() * 2.0 * std::f64::consts::PI * frequency;
+                if *rotation {
+                    peak * radius
+                } else {
+                    peak
+                }
+            }
             Motion::Keyframes { keys, .. } => keys
                 .windows(2)
                 .map(|k| {
@@ -179,6 +227,7 @@ impl Motion {
             Motion::Steady {
                 angular_velocity, ..
             } => angular_velocity.normalize_or_zero(),
+            Motion::Oscillation { axis, .. } => *axis,
             _ => DVec3::ZERO,
         };
         vertices
@@ -196,6 +245,7 @@ impl Motion {
             Motion::Static => 0.0,
             Motion::Steady { end, .. } => *end,
             Motion::Keyframes { keys, .. } => keys[keys.len() - 1].t,
+            Motion::Oscillation { .. } => f64::INFINITY,
         }
     }
 
@@ -203,7 +253,9 @@ impl Motion {
     pub fn pivot(&self) -> DVec3 {
         match self {
             Motion::Static => DVec3::ZERO,
-            Motion::Steady { pivot, .. } | Motion::Keyframes { pivot, .. } => *pivot,
+            Motion::Steady { pivot, .. }
+            | Motion::Keyframes { pivot, .. }
+            | Motion::Oscillation { pivot, .. } => *pivot,
         }
     }
 }
@@ -286,6 +338,35 @@ mod tests {
                 (fd - v).length() < 1e-6,
                 "t = {t}: pose rate {fd}, velocity {v}"
             );
+        }
+    }
+
+    /// Both oscillations: velocity is the pose's derivative, the displacement (or angle) is the
+    /// sine, and the speed bound holds at the peak.
+    #[test]
+    fn oscillation_is_a_sine_and_its_velocity_matches_the_pose() {
+        let axis = DVec3::new(1.0, 2.0, 2.0) / 3.0;
+        for rotation in [false, true] {
+            let m = Motion::Oscillation {
+                axis,
+                amplitude: 0.05,
+                frequency: 1.5,
+                phase: 0.4,
+                rotation,
+                pivot: DVec3::new(0.1, 0.0, -0.2),
+            };
+            check_velocity_is_derivative(&m, &[0.0, 0.13, 0.5, 0.77, 2.1]);
+            let t = 0.3;
+            let s = 0.05 * (2.0 * std::f64::consts::PI * 1.5 * t + 0.4).sin();
+            let state = m.state(t);
+            if rotation {
+                let (a, angle) = state.rotation.to_axis_angle();
+                assert!((a * angle - axis * s).length() < 1e-12, "{a} {angle}");
+            } else {
+                assert!((state.centre - DVec3::new(0.1, 0.0, -0.2) - axis * s).length() < 1e-12);
+            }
+            let bound = m.max_speed(1.0, 10.0);
+            assert!((bound - 0.05 * 2.0 * std::f64::consts::PI * 1.5).abs() < 1e-12);
         }
     }
 

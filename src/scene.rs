@@ -195,8 +195,25 @@ pub struct MotionSpec {
     pub pivot: [f64; 3],
     #[serde(default)]
     pub keyframes: Vec<KeyframeSpec>,
+    /// A sine motion about the placed pose.
+    pub oscillation: Option<OscillationSpec>,
     pub start: Option<f64>,
     pub end: Option<f64>,
+}
+
+/// `oscillation = { axis, amplitude, frequency, phase_deg, rotation }` of `[wall.motion]`.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OscillationSpec {
+    pub axis: [f64; 3],
+    /// Metres, or degrees with `rotation`.
+    pub amplitude: f64,
+    /// Hz.
+    pub frequency: f64,
+    #[serde(default)]
+    pub phase_deg: f64,
+    #[serde(default)]
+    pub rotation: bool,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -496,6 +513,9 @@ fn check_motion(key: &str, m: &MotionSpec) -> Result<(), String> {
         m.angular_velocity_deg,
     )?;
     finite3(&format!("{key}.pivot"), m.pivot)?;
+    if let Some(o) = &m.oscillation {
+        return check_oscillation(key, m, o);
+    }
     if m.keyframes.is_empty() {
         let start = m.start.unwrap_or(0.0);
         non_negative(&format!("{key}.start"), start)?;
@@ -528,6 +548,36 @@ fn check_motion(key: &str, m: &MotionSpec) -> Result<(), String> {
         last = k.t;
         finite3(&format!("{kk}.translate"), k.translate)?;
         finite3(&format!("{kk}.rotate_deg"), k.rotate_deg)?;
+    }
+    Ok(())
+}
+
+fn check_oscillation(key: &str, m: &MotionSpec, o: &OscillationSpec) -> Result<(), String> {
+    let steady = [
+        m.linear_velocity,
+        m.linear_acceleration,
+        m.angular_velocity_deg,
+    ];
+    let others = steady.iter().any(|v| v.iter().any(|&x| x != 0.0))
+        || !m.keyframes.is_empty()
+        || m.start.is_some()
+        || m.end.is_some();
+    if others {
+        return Err(format!(
+            "{key}: give oscillation alone, without keyframes, velocities, start or end"
+        ));
+    }
+    let k = format!("{key}.oscillation");
+    finite3(&format!("{k}.axis"), o.axis)?;
+    if o.axis.iter().all(|&x| x == 0.0) {
+        return Err(format!("{k}.axis must not be zero"));
+    }
+    if !o.amplitude.is_finite() {
+        return Err(format!("{k}.amplitude must be finite, got {}", o.amplitude));
+    }
+    positive(&format!("{k}.frequency"), o.frequency)?;
+    if !o.phase_deg.is_finite() {
+        return Err(format!("{k}.phase_deg must be finite, got {}", o.phase_deg));
     }
     Ok(())
 }

@@ -135,6 +135,20 @@ fn mesh_is_closed(mesh: &TriMesh) -> bool {
 
 fn make_motion(m: &MotionSpec) -> Motion {
     let pivot = v3(m.pivot);
+    if let Some(o) = &m.oscillation {
+        return Motion::Oscillation {
+            axis: v3(o.axis).normalize(),
+            amplitude: if o.rotation {
+                o.amplitude.to_radians()
+            } else {
+                o.amplitude
+            },
+            frequency: o.frequency,
+            phase: o.phase_deg.to_radians(),
+            rotation: o.rotation,
+            pivot,
+        };
+    }
     if m.keyframes.is_empty() {
         return Motion::Steady {
             linear_velocity: v3(m.linear_velocity),
