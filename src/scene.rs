@@ -8,7 +8,7 @@ use serde::de::{self, Deserializer, Visitor};
 use serde::Deserialize;
 
 use crate::boundary::{BoundaryMethod, Slip};
-use crate::sph::params::{PressureTerms, WallDensity};
+use crate::sph::params::{PressureTerms, SolverKind, WallDensity};
 
 /// A number, or the string "auto" (the default) meaning "derive it from the scene".
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -55,8 +55,21 @@ pub struct SimulationSpec {
     pub frame_rate: f64,
     pub gravity: [f64; 3],
     pub time_step: Auto,
-    pub cfl: f64,
+    /// CFL number; auto = the solver's default (WCSPH 0.4, DFSPH 0.2).
+    pub cfl: Auto,
     pub threads: usize,
+    /// The pressure solver: WCSPH or DFSPH.
+    pub solver: SolverKind,
+    /// DFSPH: mean predicted compression at which the constant-density solve stops (fraction).
+    pub max_density_error: f64,
+    /// DFSPH: mean compression rate per step at which the divergence-free solve stops.
+    pub max_divergence_error: f64,
+    /// DFSPH: iterations the constant-density solve always makes.
+    pub min_iterations: u32,
+    /// DFSPH: most iterations of either solve.
+    pub max_iterations: u32,
+    /// DFSPH: upper bound of the CFL step (s).
+    pub max_time_step: f64,
     /// Distance to a wall plane below which the guard pushes a particle back; auto = r.
     pub wall_gap: Auto,
     /// How a particle samples the walls' density: blended over the voxel grid, or SPEC's
@@ -75,8 +88,14 @@ impl Default for SimulationSpec {
             frame_rate: 60.0,
             gravity: [0.0, 0.0, -9.81],
             time_step: Auto::Auto,
-            cfl: 0.4,
+            cfl: Auto::Auto,
             threads: 0,
+            solver: SolverKind::Wcsph,
+            max_density_error: 0.0005,
+            max_divergence_error: 0.001,
+            min_iterations: 2,
+            max_iterations: 100,
+            max_time_step: 0.005,
             wall_gap: Auto::Auto,
             wall_density: WallDensity::Smooth,
             domain: None,
@@ -307,8 +326,19 @@ impl Scene {
         if let Auto::Value(dt) = s.time_step {
             positive("simulation.time_step", dt)?;
         }
-        if !(s.cfl > 0.0 && s.cfl <= 1.0) {
-            return Err(format!("simulation.cfl must be in (0, 1], got {}", s.cfl));
+        if let Auto::Value(cfl) = s.cfl {
+            if !(cfl > 0.0 && cfl <= 1.0) {
+                return Err(format!("simulation.cfl must be in (0, 1], got {cfl}"));
+            }
+        }
+        positive("simulation.max_density_error", s.max_density_error)?;
+        positive("simulation.max_divergence_error", s.max_divergence_error)?;
+        positive("simulation.max_time_step", s.max_time_step)?;
+        if s.max_iterations == 0 || s.min_iterations > s.max_iterations {
+            return Err(format!(
+                "simulation.min_iterations ({}) must not exceed simulation.max_iterations ({}), which must be at least 1",
+                s.min_iterations, s.max_iterations
+            ));
         }
         if let Auto::Value(g) = s.wall_gap {
             positive("simulation.wall_gap", g)?;
@@ -489,11 +519,32 @@ mod tests {
     fn defaults_follow_the_spec() {
         let s = Scene::from_toml(MINIMAL).unwrap();
         s.validate().unwrap();
-        assert_eq!(s.simulation.cfl, 0.4);
+        assert_eq!(s.simulation.cfl, Auto::Auto);
+        assert_eq!(s.simulation.solver, SolverKind::Wcsph);
         assert_eq!(s.simulation.gravity, [0.0, 0.0, -9.81]);
         assert_eq!(s.fluid.density, 1000.0);
         assert_eq!(s.output.dir, PathBuf::from("out"));
         assert_eq!(s.simulation.wall_density, WallDensity::Smooth);
+    }
+
+    #[test]
+    fn solver_choice_and_its_keys_are_read_and_checked() {
+        let s = Scene::from_toml(&format!(
+            "{MINIMAL}[simulation]\nsolver = \"dfsph\"\nmax_density_error = 0.001\n"
+        ))
+        .unwrap();
+        s.validate().unwrap();
+        assert_eq!(s.simulation.solver, SolverKind::Dfsph);
+        assert_eq!(s.simulation.max_density_error, 0.001);
+        assert_eq!(SolverKind::Dfsph.default_cfl(), 0.2);
+        let e =
+            Scene::from_toml(&format!("{MINIMAL}[simulation]\nsolver = \"iisph\"\n")).unwrap_err();
+        assert!(e.contains("dfsph"), "{e}");
+        let s = Scene::from_toml(&format!(
+            "{MINIMAL}[simulation]\nmin_iterations = 5\nmax_iterations = 3\n"
+        ))
+        .unwrap();
+        assert!(s.validate().unwrap_err().contains("min_iterations"));
     }
 
     #[test]

@@ -8,6 +8,11 @@
 //! 4. `forces`: the pressure solver's accelerations (fluid + walls);
 //! 5. `integration`: the time step (docs/method.md (M8)), symplectic Euler, then the
 //!    no-penetration guard ([`crate::boundary::guard`]).
+//!
+//! That order is the default of [`PressureSolver::step`]; a solver that needs another one
+//! (DFSPH: densities, divergence-free solve, non-pressure forces, CFL step, constant-density
+//! solve, positions) calls the stage methods below in its own order. The stages time
+//! themselves; the solver adds its own passes to `density` and `forces`.
 
 use std::time::Instant;
 
@@ -17,12 +22,12 @@ use rayon::prelude::*;
 use crate::boundary::guard::{guard, GuardHits};
 use crate::boundary::Wall;
 use crate::motion::WallPose;
-use crate::pressure::{PressureSolver, StepContext};
+use crate::pressure::{PressureSolver, SolveStats, StepContext};
 use crate::sph::kernels::Kernels;
 use crate::sph::neighbours::{permute, NeighbourGrid};
 use crate::sph::params::Params;
 use crate::sph::particles::Particles;
-use crate::sph::time_step::stable_time_step;
+use crate::sph::time_step::{cfl_time_step, stable_time_step};
 use crate::sph::timings::PhaseTimes;
 
 pub struct Solver {
@@ -30,7 +35,8 @@ pub struct Solver {
     kernels: Kernels,
     pub particles: Particles,
     pub walls: Vec<Wall>,
-    pressure_solver: Box<dyn PressureSolver>,
+    /// Taken out while it runs its step (it drives the stages of `self`).
+    pressure_solver: Option<Box<dyn PressureSolver>>,
     grid: NeighbourGrid,
     /// Each wall's pose at `time` (None: static), refreshed at the start of every step.
     poses: Vec<Option<WallPose>>,
@@ -60,7 +66,7 @@ impl Solver {
             params,
             particles,
             walls,
-            pressure_solver,
+            pressure_solver: Some(pressure_solver),
             poses,
             scratch_v3: Vec::new(),
             scratch_f: Vec::new(),
@@ -75,11 +81,16 @@ impl Solver {
 
     /// Advances by one step of at most `max_dt` seconds; returns the step taken.
     pub fn step(&mut self, max_dt: f32) -> f32 {
-        let t0 = Instant::now();
-        self.sort_particles();
-        let t1 = Instant::now();
-        self.query_walls();
-        let t2 = Instant::now();
+        let mut pressure_solver = self.pressure_solver.take().expect("not inside a step");
+        let dt = pressure_solver.step(self, max_dt);
+        self.pressure_solver = Some(pressure_solver);
+        self.time += dt as f64;
+        self.steps += 1;
+        dt
+    }
+
+    /// The particles (mutable) and what a pressure solver reads besides them.
+    pub fn split(&mut self) -> (&mut Particles, StepContext<'_>) {
         let ctx = StepContext {
             params: &self.params,
             kernels: &self.kernels,
@@ -87,26 +98,13 @@ impl Solver {
             walls: &self.walls,
             poses: &self.poses,
         };
-        self.pressure_solver
-            .compute_densities(&mut self.particles, &ctx);
-        let t3 = Instant::now();
-        self.pressure_solver
-            .compute_accelerations(&mut self.particles, &ctx);
-        let t4 = Instant::now();
-        let dt = self.time_step().min(max_dt);
-        self.integrate(dt);
-        let t5 = Instant::now();
-        self.timings.neighbour_search += (t1 - t0).as_secs_f64();
-        self.timings.wall_query += (t2 - t1).as_secs_f64();
-        self.timings.density += (t3 - t2).as_secs_f64();
-        self.timings.forces += (t4 - t3).as_secs_f64();
-        self.timings.integration += (t5 - t4).as_secs_f64();
-        self.time += dt as f64;
-        self.steps += 1;
-        dt
+        (&mut self.particles, ctx)
     }
 
-    fn sort_particles(&mut self) {
+    /// Stage `neighbour_search`: sorts the particles into the grid and reorders every
+    /// per-particle array along its Z-curve.
+    pub fn sort_particles(&mut self) {
+        let t0 = Instant::now();
         self.grid.build(&self.particles.pos);
         let order = self.grid.order();
         let p = &mut self.particles;
@@ -117,10 +115,19 @@ impl Solver {
         permute(&mut p.id, &mut self.scratch_u, order);
         // acc is recomputed every step and needs no reorder, only the right length.
         p.acc.resize(p.pos.len(), Vec3A::ZERO);
+        self.timings.neighbour_search += t0.elapsed().as_secs_f64();
+    }
+
+    /// The order the last [`Self::sort_particles`] applied (`new[i] = old[order[i]]`), for a
+    /// solver's own per-particle arrays that carry over between steps.
+    pub fn sort_order(&self) -> &[u32] {
+        self.grid.order()
     }
 
     /// Each wall's pose at the start of the step, then what the particles see of it.
-    fn query_walls(&mut self) {
+    /// Stage `wall_query`.
+    pub fn query_walls(&mut self) {
+        let t0 = Instant::now();
         let time = self.time;
         for (pose, wall) in self.poses.iter_mut().zip(&mut self.walls) {
             *pose = wall.pose(time);
@@ -129,20 +136,36 @@ impl Solver {
             } = wall;
             model.sample(boundary, &self.particles.pos, pose.as_ref(), &self.params);
         }
+        self.timings.wall_query += t0.elapsed().as_secs_f64();
     }
 
     /// The stable step of docs/method.md (M8) (or the fixed one), moving walls included.
     pub fn time_step(&self) -> f32 {
-        let wall_speed = self
-            .walls
-            .iter()
-            .map(|w| w.max_speed(self.time) as f32)
-            .fold(0.0, f32::max);
-        stable_time_step(&self.params, &self.particles, wall_speed)
+        stable_time_step(&self.params, &self.particles, self.wall_speed())
     }
 
-    /// Symplectic Euler, then the no-penetration guard of SPEC sec. 8.
-    fn integrate(&mut self, dt: f32) {
+    /// DFSPH's step rule: cfl 2r / max |v + a dt_prev| (moving walls' speeds included),
+    /// at most `max_time_step` (or the fixed step).
+    pub fn cfl_time_step(&self, previous_dt: f32) -> f32 {
+        cfl_time_step(
+            &self.params,
+            &self.particles,
+            self.wall_speed(),
+            previous_dt,
+        )
+    }
+
+    /// An upper bound of every wall point's speed until now.
+    fn wall_speed(&self) -> f32 {
+        self.walls
+            .iter()
+            .map(|w| w.max_speed(self.time) as f32)
+            .fold(0.0, f32::max)
+    }
+
+    /// Stage `integration`: symplectic Euler, then the no-penetration guard of SPEC sec. 8.
+    pub fn integrate(&mut self, dt: f32) {
+        let t0 = Instant::now();
         let part = &mut self.particles;
         self.old_pos.clear();
         self.old_pos.extend_from_slice(&part.pos);
@@ -155,6 +178,28 @@ impl Solver {
                 *v += *a * dt;
                 *x += *v * dt;
             });
+        self.guard_step(dt);
+        self.timings.integration += t0.elapsed().as_secs_f64();
+    }
+
+    /// Stage `integration` for a solver that updated the velocities itself: x += v dt, then
+    /// the guard.
+    pub fn advance_positions(&mut self, dt: f32) {
+        let t0 = Instant::now();
+        let part = &mut self.particles;
+        self.old_pos.clear();
+        self.old_pos.extend_from_slice(&part.pos);
+        part.pos
+            .par_iter_mut()
+            .zip(part.vel.par_iter())
+            .with_min_len(1024)
+            .for_each(|(x, v)| *x += *v * dt);
+        self.guard_step(dt);
+        self.timings.integration += t0.elapsed().as_secs_f64();
+    }
+
+    /// The no-penetration guard over the step from `old_pos` to the current positions.
+    fn guard_step(&mut self, dt: f32) {
         let new_poses: Vec<Option<WallPose>> = self
             .walls
             .iter()
@@ -184,12 +229,21 @@ impl Solver {
 
     /// The pressure solver's name.
     pub fn pressure_solver_name(&self) -> &'static str {
-        self.pressure_solver.name()
+        self.solver_ref().name()
+    }
+
+    /// Iterations and final errors of an iterative pressure solver (`None` for WCSPH).
+    pub fn solve_stats(&self) -> Option<SolveStats> {
+        self.solver_ref().solve_stats()
+    }
+
+    fn solver_ref(&self) -> &dyn PressureSolver {
+        self.pressure_solver.as_deref().expect("not inside a step")
     }
 
     /// Heap bytes of the pressure solver's and the boundary models' per-particle buffers.
     pub fn buffer_bytes(&self) -> usize {
-        self.pressure_solver.heap_bytes()
+        self.solver_ref().heap_bytes()
             + self
                 .walls
                 .iter()

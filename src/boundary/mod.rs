@@ -106,6 +106,12 @@ pub trait BoundaryModel: Send + Sync {
     /// the gradient moment (docs/method.md (M3)) to `moment`.
     fn add_density(&self, i: usize, x: Vec3A, ctx: &WallContext, rho: &mut f32, moment: &mut f32);
 
+    /// For DFSPH: the gradient with respect to x_i of the density the wall adds at particle `i`
+    /// (world position `x`, world frame), and that gradient dotted with the wall's velocity
+    /// there, so that the wall's share of Drho_i/Dt is `grad . v_i - grad_dot_v_wall` (0 for
+    /// a static wall). WCSPH does not call it.
+    fn density_gradient(&self, i: usize, x: Vec3A, ctx: &WallContext) -> (Vec3A, f32);
+
     /// Adds the wall's pressure and friction accelerations of particle `i` to `a`.
     fn add_acceleration(&self, i: usize, fluid: &FluidParticle, ctx: &WallContext, a: &mut Vec3A);
 

@@ -143,6 +143,17 @@ impl ParticleWall {
         })
     }
 
+    /// Gradient at `x` of [`Self::density`]: -rho0 sum_b V_b g(r) (x - x_b), with the poly6
+    /// gradient grad W = -g(r) r_vec (Akinci's psi_b = rho0 V_b times grad W).
+    pub fn density_gradient(&self, x: Vec3A, kernels: &Kernels, rho0: f32) -> Vec3A {
+        let mut g = Vec3A::ZERO;
+        self.for_each_near(x, |b| {
+            let r_vec = x - self.pos[b];
+            g -= r_vec * (self.volume[b] * kernels.poly6.grad_over_r(r_vec.length_squared()));
+        });
+        g * rho0
+    }
+
     /// sum_b V_b f(|x - x_b|^2) over the boundary particles near `x`; `f` must vanish beyond h.
     fn volume_sum(&self, x: Vec3A, f: impl Fn(f32) -> f32) -> f32 {
         let mut sum = 0.0;
@@ -209,6 +220,19 @@ impl BoundaryModel for ParticleWall {
         let x_body = ctx.pose.map_or(x, |p| p.to_body(x));
         *rho += self.density(x_body, ctx.kernels, ctx.params.rho0);
         *moment += self.gradient_moment(x_body, ctx.kernels);
+    }
+
+    /// In the body frame, rotated back; a moving wall's velocity taken at x_i (rigid motion:
+    /// it differs from the boundary particles' own by at most omega h).
+    fn density_gradient(&self, _i: usize, x: Vec3A, ctx: &WallContext) -> (Vec3A, f32) {
+        let (k, rho0) = (ctx.kernels, ctx.params.rho0);
+        match ctx.pose {
+            None => (self.density_gradient(x, k, rho0), 0.0),
+            Some(pose) => {
+                let grad = pose.rotate(self.density_gradient(pose.to_body(x), k, rho0));
+                (grad, grad.dot(pose.velocity_at(x)))
+            }
+        }
     }
 
     fn add_acceleration(&self, _i: usize, fluid: &FluidParticle, ctx: &WallContext, a: &mut Vec3A) {

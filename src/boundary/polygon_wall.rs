@@ -143,6 +143,14 @@ impl BoundaryModel for PolygonWall {
         *moment += w.moment;
     }
 
+    /// The density weight's gradient (the blended (M6) or the one plane's), and the wall's
+    /// velocity at the F_v centroid ((M7)) for a moving wall.
+    fn density_gradient(&self, i: usize, _x: Vec3A, _ctx: &WallContext) -> (Vec3A, f32) {
+        let grad = self.planes[i].weights.density_grad;
+        let moving = self.wall_velocity.get(i).map_or(0.0, |&vw| grad.dot(vw));
+        (grad, moving)
+    }
+
     fn add_acceleration(&self, i: usize, fluid: &FluidParticle, ctx: &WallContext, a: &mut Vec3A) {
         let plane = &self.planes[i];
         let prm = ctx.params;

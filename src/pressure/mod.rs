@@ -4,16 +4,42 @@
 //! integration, guard) is the solver's (`src/solver.rs`). Walls enter only through
 //! [`crate::boundary::BoundaryModel`].
 //!
-//! - [`wcsph::Wcsph`]: weakly compressible SPH with the Tait equation (SPEC sec. 2-3).
+//! - [`wcsph::Wcsph`]: weakly compressible SPH with the Tait equation (SPEC sec. 2-3);
+//! - [`dfsph::Dfsph`]: divergence-free SPH (Bender & Koschier 2015/2017), which drives the
+//!   step's stages itself ([`PressureSolver::step`]).
+//!
+//! A solver that keeps the default [`PressureSolver::step`] runs the stages in the order of
+//! `src/solver.rs`: neighbour search, wall query, densities, accelerations, time step,
+//! integration and guard.
 
+pub mod dfsph;
 pub mod wcsph;
+
+use std::time::Instant;
 
 use crate::boundary::Wall;
 use crate::motion::WallPose;
+use crate::solver::Solver;
 use crate::sph::kernels::Kernels;
 use crate::sph::neighbours::NeighbourGrid;
 use crate::sph::params::Params;
 use crate::sph::particles::Particles;
+
+/// What an iterative solver did over a run (none for WCSPH).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SolveStats {
+    /// Steps solved.
+    pub steps: u64,
+    /// Iterations of the constant-density solve, summed over the steps.
+    pub density_iterations: u64,
+    /// Iterations of the divergence-free solve, summed over the steps.
+    pub divergence_iterations: u64,
+    /// The mean predicted compression (rho*/rho0 - 1, where positive) each constant-density
+    /// solve ended with, summed over the steps.
+    pub sum_final_density_error: f64,
+    /// The largest of those.
+    pub max_final_density_error: f64,
+}
 
 /// What a pressure solver reads besides the particles: the constants, the kernels, the
 /// neighbour grid the particles were just sorted into, and the walls with their poses.
@@ -39,4 +65,29 @@ pub trait PressureSolver: Send + Sync {
 
     /// Heap bytes of the solver's per-particle buffers.
     fn heap_bytes(&self) -> usize;
+
+    /// One step of at most `max_dt` seconds through the solver's stages (the
+    /// [`Solver`]'s stage methods); returns the step taken. The default is the explicit
+    /// step: neighbour search, wall query, [`Self::compute_densities`],
+    /// [`Self::compute_accelerations`], the (M8) step, symplectic Euler and the guard.
+    fn step(&mut self, s: &mut Solver, max_dt: f32) -> f32 {
+        s.sort_particles();
+        s.query_walls();
+        let t2 = Instant::now();
+        let (particles, ctx) = s.split();
+        self.compute_densities(particles, &ctx);
+        let t3 = Instant::now();
+        self.compute_accelerations(particles, &ctx);
+        let t4 = Instant::now();
+        s.timings.density += (t3 - t2).as_secs_f64();
+        s.timings.forces += (t4 - t3).as_secs_f64();
+        let dt = s.time_step().min(max_dt);
+        s.integrate(dt);
+        dt
+    }
+
+    /// Iterations and final errors of an iterative solver; `None` for an explicit one.
+    fn solve_stats(&self) -> Option<SolveStats> {
+        None
+    }
 }

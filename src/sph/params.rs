@@ -27,6 +27,65 @@ pub enum WallDensity {
     Nearest,
 }
 
+/// Which pressure solver runs the step (`[simulation] solver`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SolverKind {
+    /// Weakly compressible SPH with the Tait equation ([`crate::pressure::wcsph`]).
+    #[default]
+    Wcsph,
+    /// Divergence-free SPH, Bender & Koschier 2015/2017 ([`crate::pressure::dfsph`]).
+    Dfsph,
+}
+
+impl SolverKind {
+    /// The scene-file name of the solver.
+    pub fn name(self) -> &'static str {
+        match self {
+            SolverKind::Wcsph => "wcsph",
+            SolverKind::Dfsph => "dfsph",
+        }
+    }
+
+    /// The default CFL number of the solver's step rule: WCSPH's (M8) lambda, or DFSPH's
+    /// dt = cfl 2r / v_max with SPlisHSPlasH's cflFactor 0.5 times its fixed 0.4.
+    pub fn default_cfl(self) -> f64 {
+        match self {
+            SolverKind::Wcsph => 0.4,
+            SolverKind::Dfsph => 0.2,
+        }
+    }
+}
+
+/// DFSPH's stopping rules and step cap (`[simulation]` keys of the same names).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DfsphParams {
+    /// Stop the constant-density solve when the mean predicted compression (rho* - rho0)/rho0
+    /// is below this (a fraction: 0.0005 = 0.05 %).
+    pub max_density_error: f32,
+    /// Stop the divergence-free solve when the mean rate of compression dt (Drho/Dt)/rho0 is
+    /// below this (a fraction per step).
+    pub max_divergence_error: f32,
+    /// Iterations the constant-density solve always makes.
+    pub min_iterations: u32,
+    /// Iterations after which either solve stops.
+    pub max_iterations: u32,
+    /// Upper bound of the CFL step (s).
+    pub max_time_step: f32,
+}
+
+impl Default for DfsphParams {
+    fn default() -> Self {
+        DfsphParams {
+            max_density_error: 0.0005,
+            max_divergence_error: 0.001,
+            min_iterations: 2,
+            max_iterations: 100,
+            max_time_step: 0.005,
+        }
+    }
+}
+
 /// Physical and numerical constants of one simulation.
 #[derive(Clone, Debug)]
 pub struct Params {
@@ -40,7 +99,7 @@ pub struct Params {
     /// Speed of sound c of the Tait equation.
     pub sound_speed: f32,
     pub gravity: Vec3A,
-    /// CFL number lambda of docs/method.md (M8).
+    /// CFL number: lambda of docs/method.md (M8) for WCSPH, the factor of 2r / v_max for DFSPH.
     pub cfl: f32,
     /// A fixed step replaces the limits of (M8) when set.
     pub fixed_dt: Option<f32>,
@@ -50,6 +109,8 @@ pub struct Params {
     pub artificial_viscosity: f32,
     pub pressure_terms: PressureTerms,
     pub wall_density: WallDensity,
+    /// DFSPH's stopping rules and step cap (unused by WCSPH).
+    pub dfsph: DfsphParams,
 }
 
 /// Parameters for unit tests: water with SPEC's h = 4r, no gravity.
@@ -69,5 +130,6 @@ pub(crate) fn test_params(h: f32) -> Params {
         artificial_viscosity: 0.02,
         pressure_terms: PressureTerms::Consistent,
         wall_density: WallDensity::Smooth,
+        dfsph: DfsphParams::default(),
     }
 }

@@ -24,3 +24,27 @@ pub fn stable_time_step(params: &Params, particles: &Particles, wall_speed: f32)
     let viscous = 0.125 * params.h * params.h * params.rho0 / params.mu.max(1e-12);
     cfl.min(force).min(viscous)
 }
+
+/// DFSPH's step (SPlisHSPlasH's CFL rule): dt = cfl 2r / v_max with v_max the largest of
+/// |v + a dt_prev| over the particles (`a` the non-pressure acceleration of this step,
+/// `previous_dt` the last step) and `wall_speed`, at most `params.dfsph.max_time_step`;
+/// `params.fixed_dt` when set. SPlisHSPlasH writes it cflFactor 0.4 2r / v_max, so its
+/// default cflFactor 0.5 is cfl = 0.2 here.
+pub fn cfl_time_step(
+    params: &Params,
+    particles: &Particles,
+    wall_speed: f32,
+    previous_dt: f32,
+) -> f32 {
+    if let Some(dt) = params.fixed_dt {
+        return dt;
+    }
+    let vmax2 = particles
+        .vel
+        .par_iter()
+        .zip(particles.acc.par_iter())
+        .map(|(v, a)| (*v + *a * previous_dt).length_squared())
+        .reduce(|| 0.0, f32::max);
+    let vmax = vmax2.sqrt().max(wall_speed).max(1e-9);
+    (params.cfl * 2.0 * params.radius / vmax).min(params.dfsph.max_time_step)
+}

@@ -8,10 +8,12 @@ use anyhow::{bail, Result};
 use glam::{DVec3, Vec3A};
 
 use crate::boundary::{box_corners, Wall};
+use crate::pressure::dfsph::Dfsph;
 use crate::pressure::wcsph::Wcsph;
+use crate::pressure::PressureSolver;
 use crate::scene::{Auto, Scene};
 use crate::solver::Solver;
-use crate::sph::params::Params;
+use crate::sph::params::{DfsphParams, Params, SolverKind};
 use crate::sph::particles::Particles;
 use crate::sph::resolution::Resolution;
 use emitter::Emitter;
@@ -69,7 +71,10 @@ impl Simulation {
             mu: scene.fluid.viscosity as f32,
             sound_speed: sound_speed as f32,
             gravity: v3(sim.gravity).as_vec3a(),
-            cfl: sim.cfl as f32,
+            cfl: match sim.cfl {
+                Auto::Auto => sim.solver.default_cfl(),
+                Auto::Value(c) => c,
+            } as f32,
             fixed_dt: match sim.time_step {
                 Auto::Auto => None,
                 Auto::Value(dt) => Some(dt as f32),
@@ -78,6 +83,17 @@ impl Simulation {
             artificial_viscosity: scene.fluid.artificial_viscosity as f32,
             pressure_terms: scene.fluid.pressure_terms,
             wall_density: sim.wall_density,
+            dfsph: DfsphParams {
+                max_density_error: sim.max_density_error as f32,
+                max_divergence_error: sim.max_divergence_error as f32,
+                min_iterations: sim.min_iterations,
+                max_iterations: sim.max_iterations,
+                max_time_step: sim.max_time_step as f32,
+            },
+        };
+        let pressure_solver: Box<dyn PressureSolver> = match sim.solver {
+            SolverKind::Wcsph => Box::new(Wcsph::default()),
+            SolverKind::Dfsph => Box::new(Dfsph::default()),
         };
         let emitters = scene
             .emitter
@@ -85,7 +101,7 @@ impl Simulation {
             .map(|e| Emitter::new(e, &res))
             .collect();
         Ok(Simulation {
-            solver: Solver::new(params, particles, walls, Box::new(Wcsph::default())),
+            solver: Solver::new(params, particles, walls, pressure_solver),
             resolution: res,
             emitters,
             domain,

@@ -1,0 +1,502 @@
+//! Divergence-free SPH (Bender & Koschier 2015, 2017), with the walls inside both solves.
+//!
+//! A step (the order of SPlisHSPlasH's DFSPH, one neighbour search per step):
+//!
+//! 1. neighbour search and wall query;
+//! 2. densities rho_i = sum_j m W_poly6 + sum_walls F (fluid + the walls' density weights),
+//!    the step's pair list and the factor alpha_i (below);
+//! 3. the divergence-free solve, warm-started: velocities are corrected until the mean
+//!    Drho/Dt (where positive) is below `max_divergence_error` rho0 / dt;
+//! 4. the non-pressure accelerations: SPEC eq. 7 viscosity and (M10) artificial viscosity as
+//!    in WCSPH, the walls' friction (each boundary model's terms at zero pressure), gravity;
+//! 5. the CFL step dt = cfl 2r / max |v + a dt_prev| ([`crate::sph::time_step::cfl_time_step`]),
+//!    v* = v + dt a;
+//! 6. the constant-density solve, warm-started: velocities are corrected until the mean
+//!    predicted compression rho* - rho0 (where positive) is below `max_density_error` rho0;
+//! 7. x += dt v and the guard (a fallback: the solves keep particles off the walls).
+//!
+//! **Operators.** The constraint is the density sum itself, so both solves use its exact
+//! gradient: the poly6 gradient between particles and the walls' grad F_i (the blended (M6)
+//! gradient of a reconstructed wall, rho0 sum_b V_b grad W of a particle wall). With
+//! kappa_i = p_i / rho_i^2 the pressure acceleration is
+//!
+//! ```text
+//! a_i = -sum_j m (kappa_i + kappa_j) grad W(r_ij) - kappa_i grad F_i,
+//! ```
+//!
+//! the wall a rigid neighbour whose pressure mirrors the particle's (p_b = p_i: Akinci's and
+//! Band's boundary; the wall term is (M1)), and the density's rate, with the wall's velocity,
+//!
+//! ```text
+//! Drho_i/Dt = sum_j m (v_i - v_j) . grad W(r_ij) + grad F_i . (v_i - v_wall).
+//! ```
+//!
+//! The force is the transpose of the rate, so each correction is a projection (it cannot add
+//! kinetic energy). A Jacobi step that sets only kappa_i changes the rate by
+//! -dt kappa_i / alpha_i with Bender & Koschier's factor
+//!
+//! ```text
+//! 1 / alpha_i = |sum_j m grad W(r_ij) + grad F_i|^2 + sum_j |m grad W(r_ij)|^2
+//! ```
+//!
+//! (the wall is rigid, so it enters the first sum only). Each iteration sets
+//! beta_i = dt kappa_i = alpha_i s_i with s_i = Drho_i/Dt (divergence) or (rho*_i - rho0) / dt
+//! (density), both clamped at 0, and updates v_i -= sum_j m (beta_i + beta_j) grad W +
+//! beta_i grad F_i. The sums of beta (times dt for the density solve, which makes both
+//! independent of dt) warm-start the next step, halved and only where the fluid is
+//! compressing (SPlisHSPlasH's rule). The reported
+//! pressure is p_i = rho_i^2 (sum beta) / dt. (A variant with the spiky gradient and the
+//! (M2)-(M3) moment correction in both operators left a tank at rest with 3x the compression.)
+
+use std::time::Instant;
+
+use glam::{Vec3, Vec3A};
+use rayon::prelude::*;
+
+use super::{PressureSolver, SolveStats, StepContext};
+use crate::boundary::{FluidParticle, WallContext};
+use crate::solver::Solver;
+use crate::sph::neighbours::{permute, Neighbourhood};
+use crate::sph::particles::Particles;
+
+/// Particles per block of the pair list (one parallel task each).
+const BLOCK: usize = 512;
+
+/// 1 / alpha below this (a particle without neighbours or walls): no correction.
+const MIN_DENOMINATOR: f32 = 1e-9;
+
+/// Largest warm-start value of the density solve's dt sum beta, times rho0 (SPlisHSPlasH's
+/// 0.00025 in its units), and of the divergence solve's sum beta, times rho0 (its 0.5).
+const WARM_LIMIT_DENSITY: f32 = 2.5e-4;
+const WARM_LIMIT_DIVERGENCE: f32 = 0.5;
+
+/// One neighbour j of particle i within h.
+#[derive(Clone, Copy, Default)]
+struct Pair {
+    j: u32,
+    /// x_i - x_j.
+    r: Vec3,
+    /// m g_poly6(r): m grad W_poly6(r_ij) = -ws r.
+    ws: f32,
+}
+
+/// The pairs of `BLOCK` consecutive particles.
+#[derive(Default)]
+struct PairBlock {
+    /// Particle k of the block has pairs `start[k]..start[k + 1]`.
+    start: Vec<u32>,
+    pairs: Vec<Pair>,
+}
+
+impl PairBlock {
+    fn of(&self, k: usize) -> &[Pair] {
+        &self.pairs[self.start[k] as usize..self.start[k + 1] as usize]
+    }
+}
+
+/// DFSPH's per-particle data.
+#[derive(Default)]
+pub struct Dfsph {
+    alpha: Vec<f32>,
+    /// Sum over the walls of grad F_i (world frame).
+    wall_grad: Vec<Vec3A>,
+    /// Sum over the walls of grad F_i . v_wall.
+    wall_flux: Vec<f32>,
+    /// The clamped source s_i of the running solve.
+    source: Vec<f32>,
+    /// beta_i of the running iteration.
+    beta: Vec<f32>,
+    /// Warm starts, carried over steps in particle order: the density solve's dt sum beta,
+    /// the divergence solve's sum beta.
+    warm_density: Vec<f32>,
+    warm_divergence: Vec<f32>,
+    scratch: Vec<f32>,
+    blocks: Vec<PairBlock>,
+    /// The last step's rule value (before any cut to land on a frame).
+    previous_dt: f32,
+    stats: SolveStats,
+}
+
+fn wall_context<'a>(ctx: &'a StepContext, w: usize) -> WallContext<'a> {
+    WallContext {
+        pose: ctx.poses[w].as_ref(),
+        slip: ctx.walls[w].slip,
+        params: ctx.params,
+        kernels: ctx.kernels,
+    }
+}
+
+/// Which of the two solves runs.
+#[derive(Clone, Copy, PartialEq)]
+enum Solve {
+    Divergence,
+    Density,
+}
+
+impl Dfsph {
+    /// Keeps the warm starts with their particles across the sort (`order`: new[i] =
+    /// old[order[i]]). Particles added since get none; after removals all start cold.
+    fn carry_over(&mut self, order: &[u32], n: usize) {
+        for warm in [&mut self.warm_density, &mut self.warm_divergence] {
+            if warm.len() > n {
+                warm.clear();
+            }
+            warm.resize(n, 0.0);
+            permute(warm, &mut self.scratch, order);
+        }
+    }
+
+    /// Densities, gradient moments, the pair list and alpha.
+    fn densities_and_factors(&mut self, particles: &mut Particles, ctx: &StepContext) {
+        let (k, prm) = (ctx.kernels, ctx.params);
+        let (mass, h) = (prm.mass, prm.h);
+        let n = particles.len();
+        let pos = &particles.pos;
+        let walls: Vec<WallContext> = (0..ctx.walls.len()).map(|w| wall_context(ctx, w)).collect();
+        particles
+            .rho
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(256)
+            .for_each_init(Neighbourhood::default, |nb, (i, rho)| {
+                let xi = pos[i];
+                nb.gather(ctx.grid, pos, i);
+                let mut r = mass * nb.sum(xi, |r2| k.poly6.w_r2(r2));
+                let mut moment = 0.0; // (M3) is WCSPH's; DFSPH's operators are exact gradients
+                for (wall, wctx) in ctx.walls.iter().zip(&walls) {
+                    wall.model.add_density(i, xi, wctx, &mut r, &mut moment);
+                }
+                *rho = r;
+            });
+        self.alpha.resize(n, 0.0);
+        self.wall_grad.resize(n, Vec3A::ZERO);
+        self.wall_flux.resize(n, 0.0);
+        self.blocks
+            .resize_with(n.div_ceil(BLOCK), PairBlock::default);
+        let h2 = h * h;
+        self.blocks
+            .par_iter_mut()
+            .zip(self.alpha.par_chunks_mut(BLOCK))
+            .zip(self.wall_grad.par_chunks_mut(BLOCK))
+            .zip(self.wall_flux.par_chunks_mut(BLOCK))
+            .enumerate()
+            .for_each_init(
+                Neighbourhood::default,
+                |nb, (b, (((block, alpha), wall_grad), wall_flux))| {
+                    block.start.clear();
+                    block.pairs.clear();
+                    block.start.push(0);
+                    for (kk, ((alpha, wg), wf)) in alpha
+                        .iter_mut()
+                        .zip(wall_grad.iter_mut())
+                        .zip(wall_flux.iter_mut())
+                        .enumerate()
+                    {
+                        let i = b * BLOCK + kk;
+                        let xi = pos[i];
+                        nb.gather(ctx.grid, pos, i);
+                        nb.within(xi, h2, i);
+                        let (mut g_force, mut cross) = (Vec3::ZERO, 0.0);
+                        for &slot in nb.hits() {
+                            let j = nb.index()[slot as usize] as usize;
+                            if j == i {
+                                continue; // padding
+                            }
+                            let r = Vec3::from(xi - pos[j]);
+                            let r2 = r.length_squared();
+                            let ws = mass * k.poly6.grad_over_r(r2);
+                            g_force -= ws * r;
+                            cross += ws * ws * r2;
+                            block.pairs.push(Pair { j: j as u32, r, ws });
+                        }
+                        block.start.push(block.pairs.len() as u32);
+                        let (mut grad, mut flux) = (Vec3A::ZERO, 0.0);
+                        for (wall, wctx) in ctx.walls.iter().zip(&walls) {
+                            let (g, f) = wall.model.density_gradient(i, xi, wctx);
+                            grad += g;
+                            flux += f;
+                        }
+                        let grad3 = Vec3::from(grad);
+                        let denominator = (g_force + grad3).length_squared() + cross;
+                        *alpha = if denominator > MIN_DENOMINATOR {
+                            1.0 / denominator
+                        } else {
+                            0.0
+                        };
+                        *wg = grad;
+                        *wf = flux;
+                    }
+                },
+            );
+    }
+
+    /// The clamped source of `solve` at the current velocities into `self.source`; returns
+    /// its mean.
+    fn update_source(&mut self, particles: &Particles, ctx: &StepContext, solve: Solve, dt: f32) {
+        let (vel, rho) = (&particles.vel, &particles.rho);
+        let rho0 = ctx.params.rho0;
+        let (wall_grad, wall_flux) = (&self.wall_grad, &self.wall_flux);
+        self.source.resize(vel.len(), 0.0);
+        self.blocks
+            .par_iter()
+            .zip(self.source.par_chunks_mut(BLOCK))
+            .enumerate()
+            .for_each(|(b, (block, source))| {
+                for (kk, s) in source.iter_mut().enumerate() {
+                    let i = b * BLOCK + kk;
+                    let vi = Vec3::from(vel[i]);
+                    let mut rate = 0.0;
+                    for p in block.of(kk) {
+                        rate -= p.ws * (vi - Vec3::from(vel[p.j as usize])).dot(p.r);
+                    }
+                    rate += wall_grad[i].dot(vel[i]) - wall_flux[i];
+                    *s = match solve {
+                        Solve::Divergence => rate.max(0.0),
+                        Solve::Density => (rho[i] + dt * rate - rho0).max(0.0),
+                    };
+                }
+            });
+    }
+
+    fn mean_source(&self) -> f64 {
+        let n = self.source.len().max(1);
+        self.source.par_iter().map(|&s| s as f64).sum::<f64>() / n as f64
+    }
+
+    /// v_i -= sum_j m c_ij (beta_i + beta_j) grad W_spiky + beta_i grad F_i, with `self.beta`.
+    fn apply_beta(&self, particles: &mut Particles) {
+        let (beta, wall_grad) = (&self.beta, &self.wall_grad);
+        self.blocks
+            .par_iter()
+            .zip(particles.vel.par_chunks_mut(BLOCK))
+            .enumerate()
+            .for_each(|(b, (block, vel))| {
+                for (kk, v) in vel.iter_mut().enumerate() {
+                    let i = b * BLOCK + kk;
+                    let bi = beta[i];
+                    let mut dv = Vec3::ZERO;
+                    for p in block.of(kk) {
+                        dv += (p.ws * (bi + beta[p.j as usize])) * p.r;
+                    }
+                    *v += Vec3A::from(dv) - wall_grad[i] * bi;
+                }
+            });
+    }
+
+    /// One of the two solves, warm-started; returns its iterations and final mean source.
+    fn solve(
+        &mut self,
+        particles: &mut Particles,
+        ctx: &StepContext,
+        solve: Solve,
+        dt: f32,
+    ) -> (u32, f64) {
+        let prm = ctx.params;
+        let rho0 = prm.rho0;
+        let (scale, limit, tolerance, min_iterations) = match solve {
+            Solve::Divergence => (
+                1.0,
+                WARM_LIMIT_DIVERGENCE / rho0,
+                (prm.dfsph.max_divergence_error * rho0 / dt) as f64,
+                1,
+            ),
+            Solve::Density => (
+                1.0 / dt,
+                WARM_LIMIT_DENSITY / rho0,
+                (prm.dfsph.max_density_error * rho0) as f64,
+                prm.dfsph.min_iterations,
+            ),
+        };
+        // the warm start is stored free of dt: sum beta (divergence), dt sum beta (density)
+        let stored_scale = match solve {
+            Solve::Divergence => 1.0,
+            Solve::Density => dt,
+        };
+        let mut warm = std::mem::take(match solve {
+            Solve::Divergence => &mut self.warm_divergence,
+            Solve::Density => &mut self.warm_density,
+        });
+        warm.resize(particles.len(), 0.0);
+        self.update_source(particles, ctx, solve, dt);
+        self.beta.resize(particles.len(), 0.0);
+        self.beta
+            .par_iter_mut()
+            .zip(warm.par_iter_mut())
+            .zip(self.source.par_iter())
+            .with_min_len(1024)
+            .for_each(|((beta, w), &s)| {
+                *beta = if s > 0.0 {
+                    0.5 * w.min(limit) / stored_scale
+                } else {
+                    0.0
+                };
+                *w = *beta; // the sum of this step's beta, from the warm start on
+            });
+        self.apply_beta(particles);
+        self.update_source(particles, ctx, solve, dt);
+        let mut error = self.mean_source();
+        let mut iterations = 0;
+        while (iterations < min_iterations || error > tolerance)
+            && iterations < prm.dfsph.max_iterations
+        {
+            self.beta
+                .par_iter_mut()
+                .zip(warm.par_iter_mut())
+                .zip(self.alpha.par_iter().zip(self.source.par_iter()))
+                .with_min_len(1024)
+                .for_each(|((beta, w), (&a, &s))| {
+                    *beta = scale * a * s;
+                    *w += *beta;
+                });
+            self.apply_beta(particles);
+            self.update_source(particles, ctx, solve, dt);
+            error = self.mean_source();
+            iterations += 1;
+        }
+        if solve == Solve::Density {
+            // p = rho^2 kappa, kappa = sum beta / dt
+            particles
+                .pressure
+                .par_iter_mut()
+                .zip(particles.rho.par_iter().zip(warm.par_iter()))
+                .with_min_len(1024)
+                .for_each(|(p, (&rho, &w))| *p = rho * rho * w / dt);
+        }
+        warm.iter_mut().for_each(|w| *w *= stored_scale);
+        match solve {
+            Solve::Divergence => self.warm_divergence = warm,
+            Solve::Density => self.warm_density = warm,
+        }
+        (iterations, error / rho0 as f64)
+    }
+}
+
+impl PressureSolver for Dfsph {
+    fn name(&self) -> &'static str {
+        "dfsph"
+    }
+
+    /// Densities (fluid + walls), gradient moments, the pair list and alpha.
+    fn compute_densities(&mut self, particles: &mut Particles, ctx: &StepContext) {
+        self.densities_and_factors(particles, ctx);
+    }
+
+    /// The non-pressure accelerations: SPEC eq. 7 viscosity, each wall's terms at zero
+    /// pressure (its friction), gravity. Needs [`Self::compute_densities`] of this step.
+    fn compute_accelerations(&mut self, particles: &mut Particles, ctx: &StepContext) {
+        let (k, prm) = (ctx.kernels, ctx.params);
+        let (mass, mu, g, h) = (prm.mass, prm.mu, prm.gravity, prm.h);
+        // (M10) as in WCSPH, on approaching pairs
+        let av = prm.artificial_viscosity * prm.sound_speed * h;
+        let Particles {
+            pos, vel, rho, acc, ..
+        } = particles;
+        let walls: Vec<WallContext> = (0..ctx.walls.len()).map(|w| wall_context(ctx, w)).collect();
+        self.blocks
+            .par_iter()
+            .zip(acc.par_chunks_mut(BLOCK))
+            .enumerate()
+            .for_each(|(b, (block, acc))| {
+                for (kk, a) in acc.iter_mut().enumerate() {
+                    let i = b * BLOCK + kk;
+                    let (vi, rho_i) = (vel[i], rho[i]);
+                    let (mut visc, mut art) = (Vec3A::ZERO, Vec3A::ZERO);
+                    for p in block.of(kk) {
+                        let j = p.j as usize;
+                        let len = p.r.length().max(1e-9);
+                        visc += (vel[j] - vi) * (k.visc.lap(len) / rho[j]);
+                        let r = Vec3A::from(p.r);
+                        let approach = (vi - vel[j]).dot(r);
+                        if av > 0.0 && approach < 0.0 {
+                            let mu_ij = approach / (len * len + 0.01 * h * h);
+                            let pi_ij = -av * mu_ij / (0.5 * (rho_i + rho[j]));
+                            art += r * (pi_ij * k.spiky.magnitude(len) / len);
+                        }
+                    }
+                    let mut ai = visc * (mu * mass / rho_i) + art * mass;
+                    let particle = FluidParticle {
+                        x: pos[i],
+                        v: vi,
+                        p: 0.0,
+                        rho: rho_i,
+                    };
+                    for (wall, wctx) in ctx.walls.iter().zip(&walls) {
+                        wall.model.add_acceleration(i, &particle, wctx, &mut ai);
+                    }
+                    *a = ai + g;
+                }
+            });
+    }
+
+    fn heap_bytes(&self) -> usize {
+        let f = std::mem::size_of::<f32>();
+        let floats = self.alpha.capacity()
+            + self.wall_flux.capacity()
+            + self.source.capacity()
+            + self.beta.capacity()
+            + self.warm_density.capacity()
+            + self.warm_divergence.capacity()
+            + self.scratch.capacity();
+        let pairs: usize = self
+            .blocks
+            .iter()
+            .map(|b| b.pairs.capacity() * std::mem::size_of::<Pair>() + b.start.capacity() * 4)
+            .sum();
+        floats * f + self.wall_grad.capacity() * std::mem::size_of::<Vec3A>() + pairs
+    }
+
+    fn step(&mut self, s: &mut Solver, max_dt: f32) -> f32 {
+        s.sort_particles();
+        let n = s.particles.len();
+        self.carry_over(s.sort_order(), n);
+        s.query_walls();
+        let t0 = Instant::now();
+        {
+            let (particles, ctx) = s.split();
+            self.densities_and_factors(particles, &ctx);
+        }
+        let t1 = Instant::now();
+        s.timings.density += (t1 - t0).as_secs_f64();
+        // the divergence solve runs at the last step's rule (the first step: the velocities')
+        let dt_before = if self.previous_dt > 0.0 {
+            self.previous_dt
+        } else {
+            s.particles.acc.iter_mut().for_each(|a| *a = Vec3A::ZERO);
+            s.cfl_time_step(0.0)
+        };
+        let (div_iterations, _) = {
+            let (particles, ctx) = s.split();
+            self.solve(particles, &ctx, Solve::Divergence, dt_before)
+        };
+        {
+            let (particles, ctx) = s.split();
+            self.compute_accelerations(particles, &ctx);
+        }
+        let rule = s.cfl_time_step(dt_before);
+        let dt = rule.min(max_dt);
+        let (density_iterations, error) = {
+            let (particles, ctx) = s.split();
+            particles
+                .vel
+                .par_iter_mut()
+                .zip(particles.acc.par_iter())
+                .with_min_len(1024)
+                .for_each(|(v, a)| *v += *a * dt);
+            self.solve(particles, &ctx, Solve::Density, dt)
+        };
+        s.timings.forces += t1.elapsed().as_secs_f64();
+        s.advance_positions(dt);
+        self.previous_dt = rule;
+        let st = &mut self.stats;
+        st.steps += 1;
+        st.density_iterations += density_iterations as u64;
+        st.divergence_iterations += div_iterations as u64;
+        st.sum_final_density_error += error;
+        st.max_final_density_error = st.max_final_density_error.max(error);
+        dt
+    }
+
+    fn solve_stats(&self) -> Option<SolveStats> {
+        Some(self.stats)
+    }
+}
