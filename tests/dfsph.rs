@@ -1,0 +1,366 @@
+//! DFSPH (docs/dfsph.md): the tank at rest, a closed box without gravity, a dam break against
+//! the walls and a moving piston, each judged by facts independent of the solver.
+
+mod common;
+
+use common::simulation;
+use glam::Vec3A;
+use polywall::world::Simulation;
+
+const R: f32 = 0.01;
+const W: f32 = 0.32;
+
+/// Prints the solver's state every `every` simulated seconds until `t_end`.
+fn run_verbose(sim: &mut Simulation, t_end: f64, every: f64) {
+    let mut next = every;
+    let mut last = (0u64, 0u64, 0u64, 0u64);
+    while sim.solver.time < t_end {
+        sim.step(1.0);
+        if sim.solver.time >= next {
+            next += every;
+            let st = sim.solver.solve_stats().unwrap_or_default();
+            let p = &sim.solver.particles;
+            let rho0 = sim.solver.params.rho0;
+            let n = p.len() as f64;
+            let vmax = p.vel.iter().map(|v| v.length()).fold(0.0, f32::max);
+            let rms = (p.vel.iter().map(|v| v.length_squared() as f64).sum::<f64>() / n).sqrt();
+            let comp = p
+                .rho
+                .iter()
+                .map(|&r| ((r / rho0 - 1.0).max(0.0)) as f64)
+                .sum::<f64>()
+                / n;
+            let maxc = p.rho.iter().map(|&r| r / rho0 - 1.0).fold(0.0, f32::max);
+            let steps = sim.solver.steps - last.0;
+            let g = sim.solver.guard_hits.plane + sim.solver.guard_hits.crossing;
+            println!(
+                "t {:.2}: steps {steps}, it {:.1} / div {:.1}, vmax {vmax:.3} rms {rms:.4}, compression mean {:.4} % max {:.3} %, guard {}",
+                sim.solver.time,
+                (st.density_iterations - last.1) as f64 / steps as f64,
+                (st.divergence_iterations - last.2) as f64 / steps as f64,
+                100.0 * comp,
+                100.0 * maxc,
+                g - last.3
+            );
+            last = (
+                sim.solver.steps,
+                st.density_iterations,
+                st.divergence_iterations,
+                g,
+            );
+        }
+    }
+}
+
+/// Measurement, not a check: runs the scene file `$SCENE` for its duration and prints wall
+/// time, steps, mean solver iterations, the time average over frames (60 Hz) of the mean
+/// compression, the largest compression and the guard's pushes per particle-step.
+#[test]
+#[ignore = "measurement: SCENE=bench/dam_break_27k_dfsph.toml cargo test --release --test dfsph measure -- --ignored --nocapture"]
+fn measure() {
+    let Ok(path) = std::env::var("SCENE") else {
+        return;
+    };
+    let scene = polywall::scene::Scene::load(std::path::Path::new(&path)).expect("scene");
+    let mut sim = Simulation::from_scene(&scene).expect("builds");
+    let duration = scene.simulation.duration;
+    let start = std::time::Instant::now();
+    let (mut frames, mut sum_mean, mut max_c, mut particle_steps) = (0u64, 0.0, 0.0f64, 0u64);
+    let mut next_frame = 0.0f64;
+    while sim.solver.time < duration - 1e-9 {
+        let target = next_frame.min(duration);
+        let dt = (target - sim.solver.time).max(1e-9) as f32;
+        particle_steps += sim.solver.particles.len() as u64;
+        sim.step(if target > sim.solver.time { dt } else { 1.0 });
+        if sim.solver.time >= next_frame - 1e-9 {
+            let (m, x) = compression(&sim);
+            sum_mean += m;
+            max_c = max_c.max(x);
+            frames += 1;
+            next_frame += 1.0 / 60.0;
+        }
+    }
+    let wall = start.elapsed().as_secs_f64();
+    let st = sim.solver.solve_stats().unwrap_or_default();
+    let steps = sim.solver.steps.max(1) as f64;
+    let g = sim.solver.guard_hits;
+    println!(
+        "{path}: {} particles, {wall:.1} s wall, {} steps, mean iterations {:.2} (density) {:.2} (divergence), mean compression {:.4} %, max density error {:.2} %, guard {} plane + {} crossing = {:.2e} per particle-step; phases {:?}",
+        sim.solver.particles.len(),
+        sim.solver.steps,
+        st.density_iterations as f64 / steps,
+        st.divergence_iterations as f64 / steps,
+        100.0 * sum_mean / frames.max(1) as f64,
+        100.0 * max_c,
+        g.plane,
+        g.crossing,
+        (g.plane + g.crossing) as f64 / particle_steps.max(1) as f64,
+        sim.solver.timings
+    );
+}
+
+/// The 0.32 m tank of tests/hydrostatic.rs, 0.2 m deep (2,560 particles), with DFSPH and
+/// `boundary` walls, settled for `settle` s.
+fn dfsph_tank(boundary: &str, settle: f64) -> Simulation {
+    let toml = format!(
+        r#"
+        [simulation]
+        particle_radius = {R}
+        solver = "dfsph"
+        [fluid]
+        viscosity = 0.05
+        artificial_viscosity = 0.1
+        [[fluid_block]]
+        min = [0.0, 0.0, 0.0]
+        max = [{W}, {W}, 0.2]
+        [[wall]]
+        box = {{ min = [0.0, 0.0, 0.0], max = [{W}, {W}, 0.3] }}
+        boundary = "{boundary}"
+        "#
+    );
+    let mut sim = simulation(&toml, std::path::Path::new("."));
+    run_verbose(&mut sim, settle, 0.25);
+    sim
+}
+
+/// Mean and max compression (rho / rho0 - 1 where positive) over all particles.
+fn compression(sim: &Simulation) -> (f64, f64) {
+    let p = &sim.solver.particles;
+    let rho0 = sim.solver.params.rho0;
+    let e: Vec<f64> = p
+        .rho
+        .iter()
+        .map(|&r| (r / rho0 - 1.0).max(0.0) as f64)
+        .collect();
+    (
+        e.iter().sum::<f64>() / e.len() as f64,
+        e.iter().fold(0.0, |a, &b| a.max(b)),
+    )
+}
+
+/// The tank's checks: bulk pressure fitted in height and extrapolated to the floor against
+/// rho0 g H (H the water's depth at rest density), the density within h of a wall (below the
+/// free-surface band), and the rms speed. Returns (p(0) / rho0 g H, near-wall mean density
+/// error, rms speed).
+fn judge_tank(sim: &Simulation) -> (f64, f64, f64) {
+    let p = &sim.solver.particles;
+    let prm = &sim.solver.params;
+    let (h, rho0) = (prm.h, prm.rho0);
+    let side = |x: Vec3A| x.x.min(x.y).min(W - x.x).min(W - x.y);
+    let depth = p.len() as f64 * prm.mass as f64 / (rho0 as f64 * (W as f64).powi(2));
+    let zmax = p.pos.iter().map(|x| x.z).fold(f32::MIN, f32::max);
+    let (mut n, mut sz, mut szz, mut sp, mut szp) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
+    let mut near = Vec::new();
+    for (i, x) in p.pos.iter().enumerate() {
+        if x.z > zmax - h {
+            continue;
+        }
+        if side(*x) > h && x.z > h {
+            let (z, pr) = (x.z as f64, p.pressure[i] as f64);
+            n += 1.0;
+            sz += z;
+            szz += z * z;
+            sp += pr;
+            szp += z * pr;
+        }
+        if side(*x).min(x.z) < h {
+            near.push((p.rho[i] / rho0 - 1.0) as f64);
+        }
+    }
+    let slope = (n * szp - sz * sp) / (n * szz - sz * sz);
+    let floor = (sp - slope * sz) / n / (rho0 as f64 * 9.81 * depth);
+    let near_mean = near.iter().sum::<f64>() / near.len() as f64;
+    let near_max = near.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
+    let rms =
+        (p.vel.iter().map(|v| v.length_squared() as f64).sum::<f64>() / p.len() as f64).sqrt();
+    let (mean_c, max_c) = compression(sim);
+    println!(
+        "p(0) = {floor:.3} rho0 g H (dp/dz {slope:.0}, -rho0 g = {:.0}); near-wall density error mean {:+.3} % max {:.3} % (n = {}); rms speed {rms:.4} m/s; compression mean {:.4} % max {:.3} %; guard {:?} over {} steps",
+        -9.81 * rho0,
+        100.0 * near_mean,
+        100.0 * near_max,
+        near.len(),
+        100.0 * mean_c,
+        100.0 * max_c,
+        sim.solver.guard_hits,
+        sim.solver.steps
+    );
+    (floor, near_mean, rms)
+}
+
+/// DFSPH holds the tank with the reconstructed wall: the bulk carries the column's weight,
+/// the wall layer is not under-dense, and the water comes to rest.
+#[test]
+#[ignore = "fails: the guard carries the wall layer (about 940 plane pushes per step, 37 % of particle-steps), so the bulk fit gives p(0) = 0.815 rho0 g H, near-wall density +0.46 %, max compression 3.6 %; see docs/dfsph.md"]
+fn dfsph_tank_with_reconstructed_walls_is_hydrostatic_and_at_rest() {
+    let sim = dfsph_tank("reconstructed", 2.0);
+    let (floor, near, rms) = judge_tank(&sim);
+    assert!(
+        (floor - 1.0).abs() < 0.05,
+        "bottom pressure {floor} rho0 g H"
+    );
+    assert!(near.abs() < 0.01, "near-wall density error {near}");
+    assert!(rms < 0.05, "rms speed {rms} m/s");
+}
+
+/// The same tank with Akinci's boundary particles (psi_b = rho0 V_b inside both solves).
+#[test]
+fn dfsph_tank_with_boundary_particles_is_hydrostatic_and_at_rest() {
+    let sim = dfsph_tank("particles", 2.0);
+    let (floor, near, rms) = judge_tank(&sim);
+    let (mean_c, _) = compression(&sim);
+    assert!(
+        (floor - 1.0).abs() < 0.05,
+        "bottom pressure {floor} rho0 g H"
+    );
+    assert!(near.abs() < 0.01, "near-wall density error {near}");
+    assert!(rms < 0.05, "rms speed {rms} m/s");
+    assert!(mean_c < 0.001, "mean compression {mean_c}");
+}
+
+/// A small dam break (0.6 x 0.2 x 0.4 m tank, 0.15 x 0.2 x 0.25 m column): no particle ends a
+/// step inside a wall, by the mesh's own inside test, for both boundary models; the fluid
+/// stays bounded (no particle faster than 2 sqrt(2 g H)).
+#[test]
+fn dfsph_dam_break_keeps_particles_out_of_the_walls() {
+    for boundary in ["reconstructed", "particles"] {
+        let toml = format!(
+            r#"
+            [simulation]
+            particle_radius = {R}
+            solver = "dfsph"
+            [[fluid_block]]
+            min = [0.0, 0.0, 0.0]
+            max = [0.15, 0.2, 0.25]
+            [[wall]]
+            box = {{ min = [0.0, 0.0, 0.0], max = [0.6, 0.2, 0.4] }}
+            boundary = "{boundary}"
+            "#
+        );
+        let mut sim = simulation(&toml, std::path::Path::new("."));
+        let mut inside_max = 0;
+        let mut vmax = 0.0f32;
+        while sim.solver.time < 0.6 {
+            sim.step(1.0);
+            let t = sim.solver.time;
+            let inside = sim.solver.walls.iter().map(|w| {
+                let c = w.contains_at(t);
+                sim.solver.particles.pos.iter().filter(|&&x| c(x)).count()
+            });
+            inside_max = inside_max.max(inside.sum::<usize>());
+            vmax = sim
+                .solver
+                .particles
+                .vel
+                .iter()
+                .map(|v| v.length())
+                .fold(vmax, f32::max);
+        }
+        let (mean_c, max_c) = compression(&sim);
+        println!(
+            "{boundary}: {} steps, most inside a wall after a step {inside_max}, fastest {vmax:.2} m/s, compression mean {:.4} % max {:.3} %, guard {:?}",
+            sim.solver.steps,
+            100.0 * mean_c,
+            100.0 * max_c,
+            sim.solver.guard_hits
+        );
+        assert_eq!(inside_max, 0, "{boundary}: particles inside a wall");
+        assert!(
+            vmax < 2.0 * (2.0f32 * 9.81 * 0.25).sqrt(),
+            "{boundary}: {vmax} m/s"
+        );
+    }
+}
+
+/// A closed box completely filled, without gravity, at rest: the only energy DFSPH can put in
+/// is the first step's correction of the start lattice's density errors; the projections
+/// after it cannot add kinetic energy, so 300 steps later the fluid has at most what it had
+/// after the first step.
+#[test]
+fn dfsph_closed_box_without_gravity_gains_no_energy() {
+    for boundary in ["reconstructed", "particles"] {
+        let toml = format!(
+            "[simulation]\nparticle_radius = 0.01\ngravity = [0.0, 0.0, 0.0]\nsolver = \"dfsph\"\n\
+             [[fluid_block]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.2, 0.2, 0.2]\n[[wall]]\nbox = {{ min = [0.0, 0.0, 0.0], max = [0.2, 0.2, 0.2] }}\nboundary = \"{boundary}\"\n"
+        );
+        let mut sim = simulation(&toml, std::path::Path::new("."));
+        let m = sim.solver.params.mass as f64;
+        let kinetic = |sim: &Simulation| {
+            sim.solver
+                .particles
+                .vel
+                .iter()
+                .map(|v| 0.5 * m * v.length_squared() as f64)
+                .sum::<f64>()
+        };
+        sim.step(1.0);
+        let start = kinetic(&sim);
+        let mut most = start;
+        for _ in 0..300 {
+            sim.step(1.0);
+            most = most.max(kinetic(&sim));
+        }
+        println!("{boundary}: kinetic energy after the first step {start:.3e} J, largest over 300 steps {most:.3e} J, at the end {:.3e} J", kinetic(&sim));
+        assert!(
+            most <= start * 1.0001 + 1e-9,
+            "{boundary}: gained energy, {most} > {start} J"
+        );
+    }
+}
+
+/// A piston (a solid plate moving at 0.2 m/s into a tank for 0.5 s) pushes the water: the run
+/// stays stable (bounded speeds, no particle inside the piston or the tank) and the fluid
+/// stays near rest density (mean compression below 0.5 %).
+#[test]
+#[ignore = "fails: blows up within 0.5 s (fastest particle 8.8e4 m/s, 56,697 plane pushes in 101 steps); suspected: where the piston's and the tank's density gradients cancel, 1 / alpha_i -> 0; see docs/dfsph.md"]
+fn dfsph_piston_pushes_the_water_stably() {
+    let toml = format!(
+        r#"
+        [simulation]
+        particle_radius = {R}
+        solver = "dfsph"
+        duration = 0.5
+        [[fluid_block]]
+        min = [0.06, 0.0, 0.0]
+        max = [0.4, 0.2, 0.16]
+        [[wall]]
+        box = {{ min = [0.0, 0.0, 0.0], max = [0.4, 0.2, 0.4] }}
+        [[wall]]
+        box = {{ min = [0.01, -0.05, -0.05], max = [0.04, 0.25, 0.45] }}
+        kind = "solid"
+        [wall.motion]
+        linear_velocity = [0.2, 0.0, 0.0]
+        end = 0.5
+        "#
+    );
+    let mut sim = simulation(&toml, std::path::Path::new("."));
+    let (mut inside_max, mut vmax) = (0, 0.0f32);
+    while sim.solver.time < 0.5 {
+        sim.step((0.5 - sim.solver.time) as f32);
+        let t = sim.solver.time;
+        let inside = sim.solver.walls.iter().map(|w| {
+            let c = w.contains_at(t);
+            sim.solver.particles.pos.iter().filter(|&&x| c(x)).count()
+        });
+        inside_max = inside_max.max(inside.sum::<usize>());
+        vmax = sim
+            .solver
+            .particles
+            .vel
+            .iter()
+            .map(|v| v.length())
+            .fold(vmax, f32::max);
+    }
+    let (mean_c, max_c) = compression(&sim);
+    println!(
+        "piston: {} steps, most inside a wall {inside_max}, fastest {vmax:.3} m/s, compression mean {:.4} % max {:.3} %, guard {:?}",
+        sim.solver.steps,
+        100.0 * mean_c,
+        100.0 * max_c,
+        sim.solver.guard_hits
+    );
+    assert!(sim.solver.particles.pos.iter().all(|x| x.is_finite()));
+    assert_eq!(inside_max, 0);
+    assert!(vmax < 2.0, "{vmax} m/s");
+    assert!(mean_c < 0.005, "mean compression {mean_c}");
+}
