@@ -312,7 +312,6 @@ fn dfsph_closed_box_without_gravity_gains_no_energy() {
 /// stays stable (bounded speeds, no particle inside the piston or the tank) and the fluid
 /// stays near rest density (mean compression below 0.5 %).
 #[test]
-#[ignore = "fails: blows up within 0.5 s (fastest particle 8.8e4 m/s, 56,697 plane pushes in 101 steps); suspected: where the piston's and the tank's density gradients cancel, 1 / alpha_i -> 0; see docs/dfsph.md"]
 fn dfsph_piston_pushes_the_water_stably() {
     let toml = format!(
         r#"

@@ -482,7 +482,9 @@ impl PressureSolver for Dfsph {
                 .zip(particles.acc.par_iter())
                 .with_min_len(1024)
                 .for_each(|(v, a)| *v += *a * dt);
-            self.solve(particles, &ctx, Solve::Density, dt)
+            // at the rule's step, not a step cut to land on a frame: the correction of the
+            // density error the step starts with would otherwise grow as 1 / dt
+            self.solve(particles, &ctx, Solve::Density, rule)
         };
         s.timings.forces += t1.elapsed().as_secs_f64();
         s.advance_positions(dt);
