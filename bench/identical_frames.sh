@@ -52,7 +52,9 @@ PY
   files=0
   while IFS= read -r f; do
     rel="${f#"$WORK/runs/old/$name/"}"
+    # summary.json is compared without its timings, run.json holds the start time
     [ "$rel" = summary.json ] && continue
+    [ "$rel" = run.json ] && continue
     files=$((files + 1))
     if ! cmp -s "$f" "$WORK/runs/new/$name/$rel"; then
       echo "DIFFERS: $name/$rel"; status=1
