@@ -110,46 +110,7 @@ impl Motion {
                     pivot,
                 }
             }
-            Motion::Keyframes { pivot, keys } => {
-                let at_key = |k: &Keyframe| RigidState {
-                    rotation: k.rotation,
-                    centre: *pivot + k.translate,
-                    velocity: DVec3::ZERO,
-                    angular_velocity: DVec3::ZERO,
-                    pivot: *pivot,
-                };
-                let (first, last) = (&keys[0], &keys[keys.len() - 1]);
-                if t <= first.t {
-                    return at_key(first);
-                }
-                if t >= last.t {
-                    return at_key(last);
-                }
-                let seg = keys.partition_point(|k| k.t <= t) - 1;
-                let (k0, k1) = (&keys[seg], &keys[seg + 1]);
-                let span = k1.t - k0.t;
-                let s = (t - k0.t) / span;
-                // slerp as (q1 q0^-1)^s q0 on the shorter arc: a constant angular velocity
-                // over the segment, so velocity and pose agree exactly
-                let mut delta = k1.rotation * k0.rotation.inverse();
-                if delta.w < 0.0 {
-                    delta = -delta;
-                }
-                let (axis, angle) = delta.to_axis_angle();
-                let omega = if angle.abs() > 0.0 {
-                    axis * (angle / span)
-                } else {
-                    DVec3::ZERO
-                };
-                RigidState {
-                    rotation: (DQuat::from_scaled_axis(omega * (t - k0.t)) * k0.rotation)
-                        .normalize(),
-                    centre: *pivot + k0.translate.lerp(k1.translate, s),
-                    velocity: (k1.translate - k0.translate) / span,
-                    angular_velocity: omega,
-                    pivot: *pivot,
-                }
-            }
+            Motion::Keyframes { pivot, keys } => keyframe_state(*pivot, keys, t),
             &Motion::Oscillation {
                 axis,
                 amplitude,
@@ -159,20 +120,9 @@ impl Motion {
                 pivot,
             } => {
                 let w = 2.0 * std::f64::consts::PI * frequency;
-                let s = amplitude * (w * t + phase).sin();
-                let rate = axis * (amplitude * w * (w * t + phase).cos());
-                let (turn, shift) = if rotation {
-                    (DQuat::from_scaled_axis(axis * s), DVec3::ZERO)
-                } else {
-                    (DQuat::IDENTITY, axis * s)
-                };
-                RigidState {
-                    rotation: turn,
-                    centre: pivot + shift,
-                    velocity: if rotation { DVec3::ZERO } else { rate },
-                    angular_velocity: if rotation { rate } else { DVec3::ZERO },
-                    pivot,
-                }
+                let angle = w * t + phase;
+                let (s, rate) = (amplitude * angle.sin(), amplitude * w * angle.cos());
+                oscillation_state(axis, s, rate, rotation, pivot)
             }
         }
     }
@@ -257,6 +207,64 @@ impl Motion {
             | Motion::Keyframes { pivot, .. }
             | Motion::Oscillation { pivot, .. } => *pivot,
         }
+    }
+}
+
+/// The state of a keyframed motion at `t` (see [`Motion::Keyframes`]).
+fn keyframe_state(pivot: DVec3, keys: &[Keyframe], t: f64) -> RigidState {
+    let at_key = |k: &Keyframe| RigidState {
+        rotation: k.rotation,
+        centre: pivot + k.translate,
+        velocity: DVec3::ZERO,
+        angular_velocity: DVec3::ZERO,
+        pivot,
+    };
+    let (first, last) = (&keys[0], &keys[keys.len() - 1]);
+    if t <= first.t {
+        return at_key(first);
+    }
+    if t >= last.t {
+        return at_key(last);
+    }
+    let seg = keys.partition_point(|k| k.t <= t) - 1;
+    let (k0, k1) = (&keys[seg], &keys[seg + 1]);
+    let span = k1.t - k0.t;
+    let s = (t - k0.t) / span;
+    // slerp as (q1 q0^-1)^s q0 on the shorter arc: a constant angular velocity
+    // over the segment, so velocity and pose agree exactly
+    let mut delta = k1.rotation * k0.rotation.inverse();
+    if delta.w < 0.0 {
+        delta = -delta;
+    }
+    let (axis, angle) = delta.to_axis_angle();
+    let omega = if angle.abs() > 0.0 {
+        axis * (angle / span)
+    } else {
+        DVec3::ZERO
+    };
+    RigidState {
+        rotation: (DQuat::from_scaled_axis(omega * (t - k0.t)) * k0.rotation).normalize(),
+        centre: pivot + k0.translate.lerp(k1.translate, s),
+        velocity: (k1.translate - k0.translate) / span,
+        angular_velocity: omega,
+        pivot,
+    }
+}
+
+/// The state of an oscillation whose sine is at `s` and changes at `rate` (per second): a
+/// displacement along `axis`, or with `rotation` an angle about it through the pivot.
+fn oscillation_state(axis: DVec3, s: f64, rate: f64, rotation: bool, pivot: DVec3) -> RigidState {
+    let (turn, shift) = if rotation {
+        (DQuat::from_scaled_axis(axis * s), DVec3::ZERO)
+    } else {
+        (DQuat::IDENTITY, axis * s)
+    };
+    RigidState {
+        rotation: turn,
+        centre: pivot + shift,
+        velocity: if rotation { DVec3::ZERO } else { axis * rate },
+        angular_velocity: if rotation { axis * rate } else { DVec3::ZERO },
+        pivot,
     }
 }
 

@@ -22,7 +22,7 @@ use rayon::prelude::*;
 use crate::boundary::guard::{guard, GuardHits};
 use crate::boundary::Wall;
 use crate::motion::WallPose;
-use crate::pressure::{PressureSolver, SolveStats, StepContext};
+use crate::pressure::{PressureSolver, SolveStats, StepContext, StepStages};
 use crate::sph::kernels::Kernels;
 use crate::sph::neighbours::{permute, NeighbourGrid};
 use crate::sph::params::Params;
@@ -89,113 +89,12 @@ impl Solver {
         dt
     }
 
-    /// The particles (mutable) and what a pressure solver reads besides them.
-    pub fn split(&mut self) -> (&mut Particles, StepContext<'_>) {
-        let ctx = StepContext {
-            params: &self.params,
-            kernels: &self.kernels,
-            grid: &self.grid,
-            walls: &self.walls,
-            poses: &self.poses,
-        };
-        (&mut self.particles, ctx)
-    }
-
-    /// Stage `neighbour_search`: sorts the particles into the grid and reorders every
-    /// per-particle array along its Z-curve.
-    pub fn sort_particles(&mut self) {
-        let t0 = Instant::now();
-        self.grid.build(&self.particles.pos);
-        let order = self.grid.order();
-        let p = &mut self.particles;
-        permute(&mut p.pos, &mut self.scratch_v3, order);
-        permute(&mut p.vel, &mut self.scratch_v3, order);
-        permute(&mut p.rho, &mut self.scratch_f, order);
-        permute(&mut p.pressure, &mut self.scratch_f, order);
-        permute(&mut p.id, &mut self.scratch_u, order);
-        // acc is recomputed every step and needs no reorder, only the right length.
-        p.acc.resize(p.pos.len(), Vec3A::ZERO);
-        self.timings.neighbour_search += t0.elapsed().as_secs_f64();
-    }
-
-    /// The order the last [`Self::sort_particles`] applied (`new[i] = old[order[i]]`), for a
-    /// solver's own per-particle arrays that carry over between steps.
-    pub fn sort_order(&self) -> &[u32] {
-        self.grid.order()
-    }
-
-    /// Each wall's pose at the start of the step, then what the particles see of it.
-    /// Stage `wall_query`.
-    pub fn query_walls(&mut self) {
-        let t0 = Instant::now();
-        let time = self.time;
-        for (pose, wall) in self.poses.iter_mut().zip(&mut self.walls) {
-            *pose = wall.pose(time);
-            let Wall {
-                model, boundary, ..
-            } = wall;
-            model.sample(boundary, &self.particles.pos, pose.as_ref(), &self.params);
-        }
-        self.timings.wall_query += t0.elapsed().as_secs_f64();
-    }
-
-    /// The stable step of docs/method.md (M8) (or the fixed one), moving walls included.
-    pub fn time_step(&self) -> f32 {
-        stable_time_step(&self.params, &self.particles, self.wall_speed())
-    }
-
-    /// DFSPH's step rule: cfl 2r / max |v + a dt_prev| (moving walls' speeds included),
-    /// at most `max_time_step` (or the fixed step).
-    pub fn cfl_time_step(&self, previous_dt: f32) -> f32 {
-        cfl_time_step(
-            &self.params,
-            &self.particles,
-            self.wall_speed(),
-            previous_dt,
-        )
-    }
-
     /// An upper bound of every wall point's speed until now.
     fn wall_speed(&self) -> f32 {
         self.walls
             .iter()
             .map(|w| w.max_speed(self.time) as f32)
             .fold(0.0, f32::max)
-    }
-
-    /// Stage `integration`: symplectic Euler, then the no-penetration guard of SPEC sec. 8.
-    pub fn integrate(&mut self, dt: f32) {
-        let t0 = Instant::now();
-        let part = &mut self.particles;
-        self.old_pos.clear();
-        self.old_pos.extend_from_slice(&part.pos);
-        part.vel
-            .par_iter_mut()
-            .zip(part.pos.par_iter_mut())
-            .zip(part.acc.par_iter())
-            .with_min_len(1024)
-            .for_each(|((v, x), a)| {
-                *v += *a * dt;
-                *x += *v * dt;
-            });
-        self.guard_step(dt);
-        self.timings.integration += t0.elapsed().as_secs_f64();
-    }
-
-    /// Stage `integration` for a solver that updated the velocities itself: x += v dt, then
-    /// the guard.
-    pub fn advance_positions(&mut self, dt: f32) {
-        let t0 = Instant::now();
-        let part = &mut self.particles;
-        self.old_pos.clear();
-        self.old_pos.extend_from_slice(&part.pos);
-        part.pos
-            .par_iter_mut()
-            .zip(part.vel.par_iter())
-            .with_min_len(1024)
-            .for_each(|(x, v)| *x += *v * dt);
-        self.guard_step(dt);
-        self.timings.integration += t0.elapsed().as_secs_f64();
     }
 
     /// The no-penetration guard over the step from `old_pos` to the current positions.
@@ -249,5 +148,109 @@ impl Solver {
                 .iter()
                 .map(|w| w.model.heap_bytes())
                 .sum::<usize>()
+    }
+}
+
+impl StepStages for Solver {
+    /// The particles (mutable) and what a pressure solver reads besides them.
+    fn split(&mut self) -> (&mut Particles, StepContext<'_>) {
+        let ctx = StepContext {
+            params: &self.params,
+            kernels: &self.kernels,
+            grid: &self.grid,
+            walls: &self.walls,
+            poses: &self.poses,
+        };
+        (&mut self.particles, ctx)
+    }
+    /// Stage `neighbour_search`: sorts the particles into the grid and reorders every
+    /// per-particle array along its Z-curve.
+    fn sort_particles(&mut self) {
+        let t0 = Instant::now();
+        self.grid.build(&self.particles.pos);
+        let order = self.grid.order();
+        let p = &mut self.particles;
+        permute(&mut p.pos, &mut self.scratch_v3, order);
+        permute(&mut p.vel, &mut self.scratch_v3, order);
+        permute(&mut p.rho, &mut self.scratch_f, order);
+        permute(&mut p.pressure, &mut self.scratch_f, order);
+        permute(&mut p.id, &mut self.scratch_u, order);
+        // acc is recomputed every step and needs no reorder, only the right length.
+        p.acc.resize(p.pos.len(), Vec3A::ZERO);
+        self.timings.neighbour_search += t0.elapsed().as_secs_f64();
+    }
+    /// The order the last [`Self::sort_particles`] applied (`new[i] = old[order[i]]`), for a
+    /// solver's own per-particle arrays that carry over between steps.
+    fn sort_order(&self) -> &[u32] {
+        self.grid.order()
+    }
+    /// Each wall's pose at the start of the step, then what the particles see of it.
+    /// Stage `wall_query`.
+    fn query_walls(&mut self) {
+        let t0 = Instant::now();
+        let time = self.time;
+        for (pose, wall) in self.poses.iter_mut().zip(&mut self.walls) {
+            *pose = wall.pose(time);
+            let Wall {
+                model, boundary, ..
+            } = wall;
+            model.sample(boundary, &self.particles.pos, pose.as_ref(), &self.params);
+        }
+        self.timings.wall_query += t0.elapsed().as_secs_f64();
+    }
+    /// The stable step of docs/method.md (M8) (or the fixed one), moving walls included.
+    fn time_step(&self) -> f32 {
+        stable_time_step(&self.params, &self.particles, self.wall_speed())
+    }
+    /// DFSPH's step rule: cfl 2r / max |v + a dt_prev| (moving walls' speeds included),
+    /// at most `max_time_step` (or the fixed step).
+    fn cfl_time_step(&self, previous_dt: f32) -> f32 {
+        cfl_time_step(
+            &self.params,
+            &self.particles,
+            self.wall_speed(),
+            previous_dt,
+        )
+    }
+    /// Stage `integration`: symplectic Euler, then the no-penetration guard of SPEC sec. 8.
+    fn integrate(&mut self, dt: f32) {
+        let t0 = Instant::now();
+        let part = &mut self.particles;
+        self.old_pos.clear();
+        self.old_pos.extend_from_slice(&part.pos);
+        part.vel
+            .par_iter_mut()
+            .zip(part.pos.par_iter_mut())
+            .zip(part.acc.par_iter())
+            .with_min_len(1024)
+            .for_each(|((v, x), a)| {
+                *v += *a * dt;
+                *x += *v * dt;
+            });
+        self.guard_step(dt);
+        self.timings.integration += t0.elapsed().as_secs_f64();
+    }
+    /// Stage `integration` for a solver that updated the velocities itself: x += v dt, then
+    /// the guard.
+    fn advance_positions(&mut self, dt: f32) {
+        let t0 = Instant::now();
+        let part = &mut self.particles;
+        self.old_pos.clear();
+        self.old_pos.extend_from_slice(&part.pos);
+        part.pos
+            .par_iter_mut()
+            .zip(part.vel.par_iter())
+            .with_min_len(1024)
+            .for_each(|(x, v)| *x += *v * dt);
+        self.guard_step(dt);
+        self.timings.integration += t0.elapsed().as_secs_f64();
+    }
+
+    fn particles_mut(&mut self) -> &mut Particles {
+        &mut self.particles
+    }
+
+    fn timings(&mut self) -> &mut PhaseTimes {
+        &mut self.timings
     }
 }

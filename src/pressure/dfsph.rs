@@ -53,10 +53,10 @@ use std::time::Instant;
 use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
 
-use super::{PressureSolver, SolveStats, StepContext};
+use super::{PressureSolver, SolveStats, StepContext, StepStages};
 use crate::boundary::{FluidParticle, WallContext};
-use crate::solver::Solver;
 use crate::sph::neighbours::{permute, Neighbourhood};
+use crate::sph::params::Params;
 use crate::sph::particles::Particles;
 
 /// Particles per block of the pair list (one parallel task each).
@@ -151,23 +151,9 @@ impl Dfsph {
         let (k, prm) = (ctx.kernels, ctx.params);
         let (mass, h) = (prm.mass, prm.h);
         let n = particles.len();
-        let pos = &particles.pos;
         let walls: Vec<WallContext> = (0..ctx.walls.len()).map(|w| wall_context(ctx, w)).collect();
-        particles
-            .rho
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(256)
-            .for_each_init(Neighbourhood::default, |nb, (i, rho)| {
-                let xi = pos[i];
-                nb.gather(ctx.grid, pos, i);
-                let mut r = mass * nb.sum(xi, |r2| k.poly6.w_r2(r2));
-                let mut moment = 0.0; // (M3) is WCSPH's; DFSPH's operators are exact gradients
-                for (wall, wctx) in ctx.walls.iter().zip(&walls) {
-                    wall.model.add_density(i, xi, wctx, &mut r, &mut moment);
-                }
-                *rho = r;
-            });
+        sum_densities(particles, ctx, &walls);
+        let pos = &particles.pos;
         self.alpha.resize(n, 0.0);
         self.wall_grad.resize(n, Vec3A::ZERO);
         self.wall_flux.resize(n, 0.0);
@@ -293,25 +279,13 @@ impl Dfsph {
     ) -> (u32, f64) {
         let prm = ctx.params;
         let rho0 = prm.rho0;
-        let (scale, limit, tolerance, min_iterations) = match solve {
-            Solve::Divergence => (
-                1.0,
-                WARM_LIMIT_DIVERGENCE / rho0,
-                (prm.dfsph.max_divergence_error * rho0 / dt) as f64,
-                1,
-            ),
-            Solve::Density => (
-                1.0 / dt,
-                WARM_LIMIT_DENSITY / rho0,
-                (prm.dfsph.max_density_error * rho0) as f64,
-                prm.dfsph.min_iterations,
-            ),
-        };
-        // the warm start is stored free of dt: sum beta (divergence), dt sum beta (density)
-        let stored_scale = match solve {
-            Solve::Divergence => 1.0,
-            Solve::Density => dt,
-        };
+        let SolveSettings {
+            scale,
+            limit,
+            tolerance,
+            min_iterations,
+            stored_scale,
+        } = SolveSettings::of(solve, prm, dt);
         let mut warm = std::mem::take(match solve {
             Solve::Divergence => &mut self.warm_divergence,
             Solve::Density => &mut self.warm_density,
@@ -445,9 +419,9 @@ impl PressureSolver for Dfsph {
         floats * f + self.wall_grad.capacity() * std::mem::size_of::<Vec3A>() + pairs
     }
 
-    fn step(&mut self, s: &mut Solver, max_dt: f32) -> f32 {
+    fn step(&mut self, s: &mut dyn StepStages, max_dt: f32) -> f32 {
         s.sort_particles();
-        let n = s.particles.len();
+        let n = s.particles_mut().len();
         self.carry_over(s.sort_order(), n);
         s.query_walls();
         let t0 = Instant::now();
@@ -456,12 +430,15 @@ impl PressureSolver for Dfsph {
             self.densities_and_factors(particles, &ctx);
         }
         let t1 = Instant::now();
-        s.timings.density += (t1 - t0).as_secs_f64();
+        s.timings().density += (t1 - t0).as_secs_f64();
         // the divergence solve runs at the last step's rule (the first step: the velocities')
         let dt_before = if self.previous_dt > 0.0 {
             self.previous_dt
         } else {
-            s.particles.acc.iter_mut().for_each(|a| *a = Vec3A::ZERO);
+            s.particles_mut()
+                .acc
+                .iter_mut()
+                .for_each(|a| *a = Vec3A::ZERO);
             s.cfl_time_step(0.0)
         };
         let (div_iterations, _) = {
@@ -486,7 +463,7 @@ impl PressureSolver for Dfsph {
             // density error the step starts with would otherwise grow as 1 / dt
             self.solve(particles, &ctx, Solve::Density, rule)
         };
-        s.timings.forces += t1.elapsed().as_secs_f64();
+        s.timings().forces += t1.elapsed().as_secs_f64();
         s.advance_positions(dt);
         self.previous_dt = rule;
         let st = &mut self.stats;
@@ -500,5 +477,59 @@ impl PressureSolver for Dfsph {
 
     fn solve_stats(&self) -> Option<SolveStats> {
         Some(self.stats)
+    }
+}
+
+/// Densities by summation, fluid and walls (SPEC eq. 5 with the walls' weights).
+fn sum_densities(particles: &mut Particles, ctx: &StepContext, walls: &[WallContext]) {
+    let (k, mass) = (ctx.kernels, ctx.params.mass);
+    let pos = &particles.pos;
+    particles
+        .rho
+        .par_iter_mut()
+        .enumerate()
+        .with_min_len(256)
+        .for_each_init(Neighbourhood::default, |nb, (i, rho)| {
+            let xi = pos[i];
+            nb.gather(ctx.grid, pos, i);
+            let mut r = mass * nb.sum(xi, |r2| k.poly6.w_r2(r2));
+            let mut moment = 0.0; // (M3) is WCSPH's; DFSPH's operators are exact gradients
+            for (wall, wctx) in ctx.walls.iter().zip(walls) {
+                wall.model.add_density(i, xi, wctx, &mut r, &mut moment);
+            }
+            *rho = r;
+        });
+}
+
+/// What one solve iterates with: the factor from the source to beta, the warm start's cap, the
+/// stopping tolerance on the mean source, the least iterations, and the factor the warm start
+/// is stored with (free of dt: sum beta for the divergence solve, dt sum beta for density).
+struct SolveSettings {
+    scale: f32,
+    limit: f32,
+    tolerance: f64,
+    min_iterations: u32,
+    stored_scale: f32,
+}
+
+impl SolveSettings {
+    fn of(solve: Solve, prm: &Params, dt: f32) -> SolveSettings {
+        let rho0 = prm.rho0;
+        match solve {
+            Solve::Divergence => SolveSettings {
+                scale: 1.0,
+                limit: WARM_LIMIT_DIVERGENCE / rho0,
+                tolerance: (prm.dfsph.max_divergence_error * rho0 / dt) as f64,
+                min_iterations: 1,
+                stored_scale: 1.0,
+            },
+            Solve::Density => SolveSettings {
+                scale: 1.0 / dt,
+                limit: WARM_LIMIT_DENSITY / rho0,
+                tolerance: (prm.dfsph.max_density_error * rho0) as f64,
+                min_iterations: prm.dfsph.min_iterations,
+                stored_scale: dt,
+            },
+        }
     }
 }

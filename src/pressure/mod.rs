@@ -19,11 +19,11 @@ use std::time::Instant;
 
 use crate::boundary::Wall;
 use crate::motion::WallPose;
-use crate::solver::Solver;
 use crate::sph::kernels::Kernels;
 use crate::sph::neighbours::NeighbourGrid;
 use crate::sph::params::Params;
 use crate::sph::particles::Particles;
+use crate::sph::timings::PhaseTimes;
 
 /// What an iterative solver did over a run (none for WCSPH).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -52,6 +52,30 @@ pub struct StepContext<'a> {
     pub poses: &'a [Option<WallPose>],
 }
 
+/// The step's shared stages a pressure solver drives in its own order (the solver,
+/// `src/solver.rs`, implements them): the pressure solver never sees the solver's type, so
+/// the two files do not import each other.
+pub trait StepStages {
+    /// Sorts the particles into the neighbour grid (every per-particle array reordered).
+    fn sort_particles(&mut self);
+    /// The permutation the last sort applied (`new[i] = old[order[i]]`).
+    fn sort_order(&self) -> &[u32];
+    /// Each wall's pose at the start of the step, then what the particles see of it.
+    fn query_walls(&mut self);
+    /// The particles and, borrowed beside them, what a pressure solver reads.
+    fn split(&mut self) -> (&mut Particles, StepContext<'_>);
+    fn particles_mut(&mut self) -> &mut Particles;
+    /// The explicit stable step of docs/method.md (M8) (or the fixed one).
+    fn time_step(&self) -> f32;
+    /// The CFL rule of an implicit solver: cfl 2r / v_max, v_max from v + a `previous_dt`.
+    fn cfl_time_step(&self, previous_dt: f32) -> f32;
+    /// Symplectic Euler, then the guard.
+    fn integrate(&mut self, dt: f32);
+    /// Positions from the (already corrected) velocities, then the guard.
+    fn advance_positions(&mut self, dt: f32);
+    fn timings(&mut self) -> &mut PhaseTimes;
+}
+
 pub trait PressureSolver: Send + Sync {
     /// The method's name as the scene file spells it.
     fn name(&self) -> &'static str;
@@ -67,10 +91,10 @@ pub trait PressureSolver: Send + Sync {
     fn heap_bytes(&self) -> usize;
 
     /// One step of at most `max_dt` seconds through the solver's stages (the
-    /// [`Solver`]'s stage methods); returns the step taken. The default is the explicit
+    /// [`StepStages`]); returns the step taken. The default is the explicit
     /// step: neighbour search, wall query, [`Self::compute_densities`],
     /// [`Self::compute_accelerations`], the (M8) step, symplectic Euler and the guard.
-    fn step(&mut self, s: &mut Solver, max_dt: f32) -> f32 {
+    fn step(&mut self, s: &mut dyn StepStages, max_dt: f32) -> f32 {
         s.sort_particles();
         s.query_walls();
         let t2 = Instant::now();
@@ -79,8 +103,8 @@ pub trait PressureSolver: Send + Sync {
         let t3 = Instant::now();
         self.compute_accelerations(particles, &ctx);
         let t4 = Instant::now();
-        s.timings.density += (t3 - t2).as_secs_f64();
-        s.timings.forces += (t4 - t3).as_secs_f64();
+        s.timings().density += (t3 - t2).as_secs_f64();
+        s.timings().forces += (t4 - t3).as_secs_f64();
         let dt = s.time_step().min(max_dt);
         s.integrate(dt);
         dt

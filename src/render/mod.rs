@@ -6,6 +6,7 @@
 //! and `walls.json` (each wall's rigid pose per frame). Particles and wall triangles are drawn
 //! together from far to near (painter's algorithm). Rasterizing is tiny-skia's.
 
+mod canvas;
 pub mod plot;
 pub mod text;
 
@@ -13,16 +14,14 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use glam::{DQuat, DVec3};
-use tiny_skia::{
-    Color, FillRule, GradientStop, Paint, PathBuilder, Pixmap, Point, RadialGradient, Rect,
-    SpreadMode, Stroke, Transform,
-};
+use tiny_skia::{Color, FillRule, Paint, PathBuilder, Pixmap, Stroke, Transform};
 
-use crate::output::frames::{read_frame, Frame, FrameParticle};
+use crate::output::frames::{frame_number, read_frame, Frame, FrameParticle};
 use crate::output::walls::WallsJson;
 use crate::wall::topology::Topology;
 use crate::wall::TriMesh;
-use text::{draw_text, text_width};
+use canvas::{draw_colour_bar, draw_disk, solid, speed_colour, Camera, MARGIN};
+use text::draw_text;
 
 /// Viewing direction.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -70,11 +69,6 @@ pub struct RunImages {
     /// Upper end of the colour scale (m/s), the same for every frame of the run.
     max_speed: f32,
 }
-
-/// Picture size and colour-bar room, in pixels.
-const WIDTH: u32 = 960;
-const BAR_ROOM: f32 = 130.0;
-const MARGIN: f32 = 24.0;
 
 impl RunImages {
     /// Opens a run directory. Frames are `frames/frame_<number>.ply`, ordered by that number
@@ -404,147 +398,6 @@ enum Item {
     Triangle(usize, usize),
 }
 
-/// Orthographic projection onto the image plane, fitted to the scene bounds.
-struct Camera {
-    right: DVec3,
-    up: DVec3,
-    dir: DVec3,
-    /// Pixels per metre.
-    scale: f64,
-    /// Projected (right, up) of the image's left and top edges.
-    left: f64,
-    top: f64,
-    width: u32,
-    height: u32,
-}
-
-impl Camera {
-    fn fit((lo, hi): (DVec3, DVec3), view: View) -> Camera {
-        let (right, up, dir) = view.basis();
-        let mut u = (f64::MAX, f64::MIN);
-        let mut v = (f64::MAX, f64::MIN);
-        for c in 0..8 {
-            let p = DVec3::new(
-                if c & 1 == 0 { lo.x } else { hi.x },
-                if c & 2 == 0 { lo.y } else { hi.y },
-                if c & 4 == 0 { lo.z } else { hi.z },
-            );
-            u = (u.0.min(p.dot(right)), u.1.max(p.dot(right)));
-            v = (v.0.min(p.dot(up)), v.1.max(p.dot(up)));
-        }
-        let span_u = (u.1 - u.0).max(1e-6);
-        let span_v = (v.1 - v.0).max(1e-6);
-        let room = WIDTH as f64 - BAR_ROOM as f64 - 2.0 * MARGIN as f64;
-        let scale = room / span_u;
-        // top margin also holds the time label
-        let height = ((span_v * scale) + 3.0 * MARGIN as f64).clamp(240.0, 1400.0) as u32;
-        let scale = scale.min((height as f64 - 3.0 * MARGIN as f64) / span_v);
-        Camera {
-            right,
-            up,
-            dir,
-            scale,
-            left: u.0 - MARGIN as f64 / scale,
-            top: v.1 + 2.0 * MARGIN as f64 / scale,
-            width: WIDTH,
-            height,
-        }
-    }
-
-    fn project(&self, p: DVec3) -> (f32, f32) {
-        (
-            ((p.dot(self.right) - self.left) * self.scale) as f32,
-            ((self.top - p.dot(self.up)) * self.scale) as f32,
-        )
-    }
-
-    /// Larger is farther from the viewer.
-    fn depth(&self, p: DVec3) -> f64 {
-        p.dot(self.dir)
-    }
-}
-
-fn solid(color: Color) -> Paint<'static> {
-    let mut paint = Paint::default();
-    paint.set_color(color);
-    paint.anti_alias = true;
-    paint
-}
-
-/// A disk lit from the upper left: a radial gradient from a light spot to a darker rim.
-fn draw_disk(pixmap: &mut Pixmap, x: f32, y: f32, r: f32, rgb: [f32; 3]) {
-    let Some(path) = PathBuilder::from_circle(x, y, r) else {
-        return;
-    };
-    let tone = |f: f32, towards: f32| {
-        let c = rgb.map(|c| c + (towards - c) * f);
-        Color::from_rgba(c[0], c[1], c[2], 1.0).unwrap_or(Color::BLACK)
-    };
-    let shader = RadialGradient::new(
-        Point::from_xy(x - 0.35 * r, y - 0.35 * r),
-        0.0,
-        Point::from_xy(x, y),
-        r,
-        vec![
-            GradientStop::new(0.0, tone(0.55, 1.0)),
-            GradientStop::new(0.6, tone(0.0, 0.0)),
-            GradientStop::new(1.0, tone(0.35, 0.0)),
-        ],
-        SpreadMode::Pad,
-        Transform::identity(),
-    );
-    let mut paint = solid(tone(0.0, 0.0));
-    if let Some(s) = shader {
-        paint.shader = s;
-    }
-    pixmap.fill_path(
-        &path,
-        &paint,
-        FillRule::Winding,
-        Transform::identity(),
-        None,
-    );
-}
-
-/// Viridis-like colour map (five stops of matplotlib's viridis, linearly interpolated), for
-/// `f` in [0, 1] (clamped).
-pub fn speed_colour(f: f32) -> [f32; 3] {
-    const STOPS: [[f32; 3]; 5] = [
-        [0.267, 0.005, 0.329],
-        [0.231, 0.322, 0.545],
-        [0.129, 0.569, 0.549],
-        [0.369, 0.788, 0.384],
-        [0.993, 0.906, 0.144],
-    ];
-    let x = f.clamp(0.0, 1.0) * 4.0;
-    let k = (x.floor() as usize).min(3);
-    let t = x - k as f32;
-    std::array::from_fn(|c| STOPS[k][c] + (STOPS[k + 1][c] - STOPS[k][c]) * t)
-}
-
-fn draw_colour_bar(pixmap: &mut Pixmap, max_speed: f32, ink: Color) {
-    let (w, h) = (pixmap.width() as f32, pixmap.height() as f32);
-    let x = w - BAR_ROOM + 20.0;
-    let (top, bottom) = (2.5 * MARGIN, h - MARGIN);
-    let steps = 64;
-    for s in 0..steps {
-        let f0 = s as f32 / steps as f32;
-        let y = bottom - (bottom - top) * (f0 + 1.0 / steps as f32);
-        let c = speed_colour(f0 + 0.5 / steps as f32);
-        let paint = solid(Color::from_rgba(c[0], c[1], c[2], 1.0).unwrap_or(Color::BLACK));
-        if let Some(r) = Rect::from_xywh(x, y, 18.0, (bottom - top) / steps as f32 + 0.5) {
-            pixmap.fill_rect(r, &paint, Transform::identity(), None);
-        }
-    }
-    draw_text(pixmap, x - 4.0, top - 30.0, 1.0, "speed m/s", ink);
-    let top_label = format!("{max_speed:.2}");
-    draw_text(pixmap, x + 24.0, top - 4.0, 1.0, &top_label, ink);
-    draw_text(pixmap, x + 24.0, bottom - 8.0, 1.0, "0", ink);
-    let mid = format!("{:.2}", 0.5 * max_speed);
-    draw_text(pixmap, x + 24.0, 0.5 * (top + bottom) - 4.0, 1.0, &mid, ink);
-    debug_assert!(text_width(&top_label, 1.0) < BAR_ROOM - 44.0);
-}
-
 /// The speed below which a fraction `q` of the frame's particles are.
 fn speed_percentile(frame: &Frame, q: f64) -> f32 {
     let mut s: Vec<f32> = frame
@@ -592,17 +445,6 @@ pub enum FrameSelection {
     Last,
     /// Every readable frame.
     All,
-}
-
-/// The frame number in a frame file's name: the digits after the last `_` of the stem
-/// (`frame_00042.ply` -> 42).
-fn frame_number(path: &Path) -> Option<usize> {
-    let stem = path.file_stem()?.to_str()?;
-    let digits = stem.rsplit('_').next()?;
-    if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
-        return None;
-    }
-    digits.parse().ok()
 }
 
 /// Renders the selected frames of `run_dir` into `out_dir` as `<view>_NNNNN.png`, NNNNN the

@@ -76,34 +76,7 @@ impl Simulation {
             Auto::Value(c) => c,
             Auto::Auto => auto_sound_speed(scene, &walls, bounds, res.h),
         };
-        let params = Params {
-            radius: res.radius as f32,
-            h: res.h as f32,
-            mass: res.mass as f32,
-            rho0: scene.fluid.density as f32,
-            mu: scene.fluid.viscosity as f32,
-            sound_speed: sound_speed as f32,
-            gravity: v3(sim.gravity).as_vec3a(),
-            cfl: match sim.cfl {
-                Auto::Auto => sim.solver.default_cfl(),
-                Auto::Value(c) => c,
-            } as f32,
-            fixed_dt: match sim.time_step {
-                Auto::Auto => None,
-                Auto::Value(dt) => Some(dt as f32),
-            },
-            wall_gap: wall_gap as f32,
-            artificial_viscosity: scene.fluid.artificial_viscosity as f32,
-            pressure_terms: scene.fluid.pressure_terms,
-            wall_density: sim.wall_density,
-            dfsph: DfsphParams {
-                max_density_error: sim.max_density_error as f32,
-                max_divergence_error: sim.max_divergence_error as f32,
-                min_iterations: sim.min_iterations,
-                max_iterations: sim.max_iterations,
-                max_time_step: sim.max_time_step as f32,
-            },
-        };
+        let params = make_params(scene, &res, sound_speed, wall_gap);
         let pressure_solver: Box<dyn PressureSolver> = match sim.solver {
             SolverKind::Wcsph => Box::new(Wcsph::default()),
             SolverKind::Dfsph => Box::new(Dfsph::default()),
@@ -188,6 +161,39 @@ impl Simulation {
             self.removed_outside += inside.iter().filter(|&&k| !k).count();
         }
         dt
+    }
+}
+
+/// The solver's constants from the scene, its resolution, the speed of sound and the gap.
+fn make_params(scene: &Scene, res: &Resolution, sound_speed: f64, wall_gap: f64) -> Params {
+    let sim = &scene.simulation;
+    Params {
+        radius: res.radius as f32,
+        h: res.h as f32,
+        mass: res.mass as f32,
+        rho0: scene.fluid.density as f32,
+        mu: scene.fluid.viscosity as f32,
+        sound_speed: sound_speed as f32,
+        gravity: v3(sim.gravity).as_vec3a(),
+        cfl: match sim.cfl {
+            Auto::Auto => sim.solver.default_cfl(),
+            Auto::Value(c) => c,
+        } as f32,
+        fixed_dt: match sim.time_step {
+            Auto::Auto => None,
+            Auto::Value(dt) => Some(dt as f32),
+        },
+        wall_gap: wall_gap as f32,
+        artificial_viscosity: scene.fluid.artificial_viscosity as f32,
+        pressure_terms: scene.fluid.pressure_terms,
+        wall_density: sim.wall_density,
+        dfsph: DfsphParams {
+            max_density_error: sim.max_density_error as f32,
+            max_divergence_error: sim.max_divergence_error as f32,
+            min_iterations: sim.min_iterations,
+            max_iterations: sim.max_iterations,
+            max_time_step: sim.max_time_step as f32,
+        },
     }
 }
 
