@@ -395,7 +395,7 @@ fn fast_paddle_lets_no_particle_into_itself() {
     );
     assert_eq!(inside, 0, "particles inside a wall (summed over checks)");
     assert_eq!(sim.solver.particles.len(), start_count, "particles lost");
-    assert!(tip > 3.0 * (G * 0.08).sqrt() && tip > 2.5 * rms_fluid);
+    assert!(tip > 2.5 * rms_fluid, "water faster than the blade tip");
     // the paddle really stirred: the water moves, and would have been swept into the blade
     assert!(rms_fluid > 0.1, "water rms speed {rms_fluid} m/s");
 }

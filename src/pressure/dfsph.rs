@@ -117,15 +117,6 @@ pub struct Dfsph {
     stats: SolveStats,
 }
 
-fn wall_context<'a>(ctx: &'a StepContext, w: usize) -> WallContext<'a> {
-    WallContext {
-        pose: ctx.poses[w].as_ref(),
-        slip: ctx.walls[w].slip,
-        params: ctx.params,
-        kernels: ctx.kernels,
-    }
-}
-
 /// Which of the two solves runs.
 #[derive(Clone, Copy, PartialEq)]
 enum Solve {
@@ -151,7 +142,7 @@ impl Dfsph {
         let (k, prm) = (ctx.kernels, ctx.params);
         let (mass, h) = (prm.mass, prm.h);
         let n = particles.len();
-        let walls: Vec<WallContext> = (0..ctx.walls.len()).map(|w| wall_context(ctx, w)).collect();
+        let walls = ctx.wall_contexts();
         sum_densities(particles, ctx, &walls);
         let pos = &particles.pos;
         self.alpha.resize(n, 0.0);
@@ -365,7 +356,7 @@ impl PressureSolver for Dfsph {
         let Particles {
             pos, vel, rho, acc, ..
         } = particles;
-        let walls: Vec<WallContext> = (0..ctx.walls.len()).map(|w| wall_context(ctx, w)).collect();
+        let walls = ctx.wall_contexts();
         self.blocks
             .par_iter()
             .zip(acc.par_chunks_mut(BLOCK))

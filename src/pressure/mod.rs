@@ -17,7 +17,7 @@ pub mod wcsph;
 
 use std::time::Instant;
 
-use crate::boundary::Wall;
+use crate::boundary::{Wall, WallContext};
 use crate::motion::WallPose;
 use crate::sph::kernels::Kernels;
 use crate::sph::neighbours::NeighbourGrid;
@@ -50,6 +50,22 @@ pub struct StepContext<'a> {
     pub walls: &'a [Wall],
     /// Each wall's pose this step (`None`: static).
     pub poses: &'a [Option<WallPose>],
+}
+
+impl StepContext<'_> {
+    /// What each wall's boundary model needs this step, in the walls' order.
+    pub fn wall_contexts(&self) -> Vec<WallContext<'_>> {
+        self.walls
+            .iter()
+            .zip(self.poses)
+            .map(|(wall, pose)| WallContext {
+                pose: pose.as_ref(),
+                slip: wall.slip,
+                params: self.params,
+                kernels: self.kernels,
+            })
+            .collect()
+    }
 }
 
 /// The step's shared stages a pressure solver drives in its own order (the solver,

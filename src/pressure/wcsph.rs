@@ -9,7 +9,7 @@ use glam::{Vec3A, Vec4};
 use rayon::prelude::*;
 
 use super::{PressureSolver, StepContext};
-use crate::boundary::{FluidParticle, WallContext};
+use crate::boundary::FluidParticle;
 use crate::sph::eos::{tait_pressure, tait_stiffness};
 use crate::sph::kernels::Kernels;
 use crate::sph::neighbours::Neighbourhood;
@@ -28,16 +28,6 @@ pub struct Wcsph {
     gradient_correction: Vec<f32>,
 }
 
-/// The wall context of wall `w` this step.
-fn wall_context<'a>(ctx: &'a StepContext, w: usize) -> WallContext<'a> {
-    WallContext {
-        pose: ctx.poses[w].as_ref(),
-        slip: ctx.walls[w].slip,
-        params: ctx.params,
-        kernels: ctx.kernels,
-    }
-}
-
 impl PressureSolver for Wcsph {
     fn name(&self) -> &'static str {
         "wcsph"
@@ -50,7 +40,7 @@ impl PressureSolver for Wcsph {
         // only the consistent pair term is corrected by the moment
         let corrected = prm.pressure_terms == PressureTerms::Consistent;
         let pos = &particles.pos;
-        let walls: Vec<WallContext> = (0..ctx.walls.len()).map(|w| wall_context(ctx, w)).collect();
+        let walls = ctx.wall_contexts();
         self.gradient_correction.resize(pos.len(), 1.0);
         particles
             .rho
@@ -99,7 +89,7 @@ impl PressureSolver for Wcsph {
             pressure,
             corr,
         };
-        let walls: Vec<WallContext> = (0..ctx.walls.len()).map(|w| wall_context(ctx, w)).collect();
+        let walls = ctx.wall_contexts();
         acc.par_iter_mut()
             .enumerate()
             .with_min_len(256)
