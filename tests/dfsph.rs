@@ -238,24 +238,7 @@ fn dfsph_dam_break_keeps_particles_out_of_the_walls() {
             "#
         );
         let mut sim = simulation(&toml, std::path::Path::new("."));
-        let mut inside_max = 0;
-        let mut vmax = 0.0f32;
-        while sim.solver.time < 0.6 {
-            sim.step(1.0);
-            let t = sim.solver.time;
-            let inside = sim.solver.walls.iter().map(|w| {
-                let c = w.contains_at(t);
-                sim.solver.particles.pos.iter().filter(|&&x| c(x)).count()
-            });
-            inside_max = inside_max.max(inside.sum::<usize>());
-            vmax = sim
-                .solver
-                .particles
-                .vel
-                .iter()
-                .map(|v| v.length())
-                .fold(vmax, f32::max);
-        }
+        let (inside_max, vmax) = common::run_counting_inside(&mut sim, 0.6, 1.0);
         let (mean_c, max_c) = compression(&sim);
         println!(
             "{boundary}: {} steps, most inside a wall after a step {inside_max}, fastest {vmax:.2} m/s, compression mean {:.4} % max {:.3} %, guard {:?}",
@@ -284,15 +267,7 @@ fn dfsph_closed_box_without_gravity_gains_no_energy() {
              [[fluid_block]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.2, 0.2, 0.2]\n[[wall]]\nbox = {{ min = [0.0, 0.0, 0.0], max = [0.2, 0.2, 0.2] }}\nboundary = \"{boundary}\"\n"
         );
         let mut sim = simulation(&toml, std::path::Path::new("."));
-        let m = sim.solver.params.mass as f64;
-        let kinetic = |sim: &Simulation| {
-            sim.solver
-                .particles
-                .vel
-                .iter()
-                .map(|v| 0.5 * m * v.length_squared() as f64)
-                .sum::<f64>()
-        };
+        let kinetic = common::kinetic_energy;
         sim.step(1.0);
         let start = kinetic(&sim);
         let mut most = start;
@@ -333,23 +308,7 @@ fn dfsph_piston_pushes_the_water_stably() {
         "#
     );
     let mut sim = simulation(&toml, std::path::Path::new("."));
-    let (mut inside_max, mut vmax) = (0, 0.0f32);
-    while sim.solver.time < 0.5 {
-        sim.step((0.5 - sim.solver.time) as f32);
-        let t = sim.solver.time;
-        let inside = sim.solver.walls.iter().map(|w| {
-            let c = w.contains_at(t);
-            sim.solver.particles.pos.iter().filter(|&&x| c(x)).count()
-        });
-        inside_max = inside_max.max(inside.sum::<usize>());
-        vmax = sim
-            .solver
-            .particles
-            .vel
-            .iter()
-            .map(|v| v.length())
-            .fold(vmax, f32::max);
-    }
+    let (inside_max, vmax) = common::run_counting_inside(&mut sim, 0.5, f64::INFINITY);
     let (mean_c, max_c) = compression(&sim);
     println!(
         "piston: {} steps, most inside a wall {inside_max}, fastest {vmax:.3} m/s, compression mean {:.4} % max {:.3} %, guard {:?}",

@@ -256,15 +256,7 @@ fn closed_full_box_without_gravity_gains_no_energy() {
     let run = |terms: &str| {
         let mut sim = simulation(&scene(terms), std::path::Path::new("."));
         let prm = sim.solver.params.clone();
-        let kinetic = |sim: &Simulation| {
-            let m = prm.mass as f64;
-            sim.solver
-                .particles
-                .vel
-                .iter()
-                .map(|v| 0.5 * m * v.length_squared() as f64)
-                .sum::<f64>()
-        };
+        let kinetic = common::kinetic_energy;
         sim.step(1.0);
         // Tait: u(rho) = B (rho^6 / (6 rho0^7) + 1 / rho) - B (1/(6 rho0) + 1/rho0), for rho > rho0
         let (b, rho0) = (

@@ -33,6 +33,36 @@ pub fn run_until(sim: &mut Simulation, t_end: f64, mut check: impl FnMut(&Simula
     }
 }
 
+/// Kinetic energy of the fluid, 1/2 m v^2 summed (J).
+pub fn kinetic_energy(sim: &Simulation) -> f64 {
+    let m = sim.solver.params.mass as f64;
+    sim.solver
+        .particles
+        .vel
+        .iter()
+        .map(|v| 0.5 * m * v.length_squared() as f64)
+        .sum()
+}
+
+/// Steps until `t_end` (steps of at most `max_dt`); returns the most particles inside any
+/// wall's material after a step (the walls' independent inside test at that time) and the
+/// fastest particle's speed seen.
+pub fn run_counting_inside(sim: &mut Simulation, t_end: f64, max_dt: f64) -> (usize, f32) {
+    let (mut inside_max, mut vmax) = (0, 0.0f32);
+    while sim.solver.time < t_end {
+        sim.step(max_dt.min(t_end - sim.solver.time) as f32);
+        let t = sim.solver.time;
+        let inside = sim.solver.walls.iter().map(|w| {
+            let c = w.contains_at(t);
+            sim.solver.particles.pos.iter().filter(|&&x| c(x)).count()
+        });
+        inside_max = inside_max.max(inside.sum::<usize>());
+        let speeds = sim.solver.particles.vel.iter().map(|v| v.length());
+        vmax = speeds.fold(vmax, f32::max);
+    }
+    (inside_max, vmax)
+}
+
 /// Positions indexed by particle id (the solver reorders particles every step).
 pub fn positions_by_id(sim: &Simulation) -> Vec<Vec3A> {
     let p = &sim.solver.particles;
