@@ -1,8 +1,9 @@
 //! The reconstructed polygon wall (the seed paper; SPEC sec. 3-5): each particle near the wall
 //! takes the plane of its nearest voxel (eq. 15) and gets the analytic half-space weights of
 //! that plane: density F_rho, pressure (docs/method.md (M1), or SPEC's p F_p n) and viscosity
-//! F_v. With `wall_density = "smooth"` the density weight and its gradient are blended over the
-//! voxel grid ((M5)-(M6)). A moving wall is queried in its body frame (SPEC sec. 7) and moves
+//! F_v. With `wall_density = "exact"` (the default) the density weight and its gradient are the
+//! kernel's integral over the true solid from the faces within h ((M15)-(M16)); with `"smooth"`
+//! they are blended over the voxel grid ((M5)-(M6)). A moving wall is queried in its body frame (SPEC sec. 7) and moves
 //! the fluid through its velocity at the F_v centroid ((M7)).
 
 use glam::Vec3A;
@@ -11,8 +12,10 @@ use rayon::prelude::*;
 use super::{BoundaryModel, FluidParticle, GuardPlane, Slip, WallContext};
 use crate::motion::WallPose;
 use crate::sph::params::{Params, PressureTerms, WallDensity};
+use crate::wall::near_faces::{CellFaces, NearFaces};
 use crate::wall::reach::ReachMap;
-use crate::wall::{weights, DiscreteBoundary, WallWeights};
+use crate::wall::solid_integral::solid_integral;
+use crate::wall::{weights, DiscreteBoundary, WallKind, WallWeights};
 
 /// What one particle sees of the wall this step. `d = INFINITY` when out of reach. For
 /// two-sided shell planes `d >= 0` and `normal` already points to the particle's side;
@@ -45,10 +48,15 @@ pub struct PolygonWall {
     planes: Vec<PlaneSample>,
     /// Per particle, the wall's velocity at the F_v centroid (moving walls only).
     wall_velocity: Vec<Vec3A>,
+    /// The faces within h per cell, for `wall_density = "exact"` on a closed wall (a shell has
+    /// no solid to integrate).
+    near_faces: Option<NearFaces>,
 }
 
 impl PolygonWall {
-    pub fn new(boundary: &DiscreteBoundary) -> PolygonWall {
+    /// The model of `boundary` for kernel support `h`.
+    pub fn new(boundary: &DiscreteBoundary, h: f64, density: WallDensity) -> PolygonWall {
+        let exact = density == WallDensity::Exact && boundary.kind() != WallKind::Shell;
         PolygonWall {
             reach: ReachMap::new(
                 boundary.voxels().iter().map(|v| v.centre),
@@ -56,12 +64,53 @@ impl PolygonWall {
             ),
             planes: Vec::new(),
             wall_velocity: Vec::new(),
+            near_faces: exact.then(|| NearFaces::build(boundary.mesh(), h)),
+        }
+    }
+}
+
+/// (M15)-(M16): the density weight and its gradient of the true solid near `p` (body frame);
+/// the gradient moment from the voxel blend ((M5), exact on faces).
+fn exact_weights(
+    near: &NearFaces,
+    boundary: &DiscreteBoundary,
+    p: Vec3A,
+    h: f32,
+    rho0: f32,
+) -> WallWeights {
+    let mesh = boundary.mesh();
+    match near.at(p) {
+        CellFaces::None => WallWeights::default(),
+        CellFaces::Plane(t) => {
+            let n = mesh.triangle_normal(t);
+            let d = (p.as_dvec3() - mesh.corners(t)[0]).dot(n);
+            WallWeights::of_plane(d as f32, n.as_vec3a(), h, rho0) // SPEC eq. 8-10, exact here
+        }
+        CellFaces::Several(list) => {
+            let solid = solid_integral(
+                p.as_dvec3(),
+                h as f64,
+                list.iter().map(|&t| mesh.corners(t)),
+            );
+            let moment = boundary
+                .smooth_weights(p, h, rho0)
+                .map_or(0.0, |blend| blend.moment);
+            WallWeights {
+                density: rho0 * solid.fraction as f32,
+                density_grad: solid.gradient.as_vec3a() * rho0,
+                moment,
+            }
         }
     }
 }
 
 /// The plane and weights seen from `p` (body frame); shell planes turned to `p`'s side.
-fn sample_plane(boundary: &DiscreteBoundary, p: Vec3A, params: &Params) -> PlaneSample {
+fn sample_plane(
+    boundary: &DiscreteBoundary,
+    near: Option<&NearFaces>,
+    p: Vec3A,
+    params: &Params,
+) -> PlaneSample {
     let Some(w) = boundary.query(p) else {
         return PlaneSample::default();
     };
@@ -71,10 +120,12 @@ fn sample_plane(boundary: &DiscreteBoundary, p: Vec3A, params: &Params) -> Plane
         (w.d, w.normal, w.fills)
     };
     let (h, rho0) = (params.h, params.rho0);
-    let weights = (params.wall_density == WallDensity::Smooth)
-        .then(|| boundary.smooth_weights(p, h, rho0))
-        .flatten()
-        .unwrap_or_else(|| WallWeights::of_plane(d, normal, h, rho0)); // SPEC eq. 8-10
+    let weights = match (near, params.wall_density) {
+        (Some(near), _) => Some(exact_weights(near, boundary, p, h, rho0)),
+        (None, WallDensity::Nearest) => None,
+        (None, _) => boundary.smooth_weights(p, h, rho0),
+    }
+    .unwrap_or_else(|| WallWeights::of_plane(d, normal, h, rho0)); // SPEC eq. 8-10
     PlaneSample {
         d,
         normal,
@@ -93,11 +144,11 @@ impl BoundaryModel for PolygonWall {
     ) {
         let n = pos.len();
         self.planes.resize(n, PlaneSample::default());
-        let reach = &self.reach;
+        let (reach, near) = (&self.reach, self.near_faces.as_ref());
         // p in the body frame; most particles are out of every voxel's reach
         let sample = |p: Vec3A| {
             if reach.may_reach(p) {
-                sample_plane(boundary, p, params)
+                sample_plane(boundary, near, p, params)
             } else {
                 PlaneSample::default()
             }
@@ -206,5 +257,6 @@ impl BoundaryModel for PolygonWall {
     fn heap_bytes(&self) -> usize {
         self.planes.capacity() * std::mem::size_of::<PlaneSample>()
             + self.wall_velocity.capacity() * std::mem::size_of::<Vec3A>()
+            + self.near_faces.as_ref().map_or(0, NearFaces::heap_bytes)
     }
 }

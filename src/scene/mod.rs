@@ -101,7 +101,7 @@ impl Default for SimulationSpec {
             max_iterations: 100,
             max_time_step: 0.005,
             wall_gap: Auto::Auto,
-            wall_density: WallDensity::Smooth,
+            wall_density: WallDensity::Exact,
             domain: None,
         }
     }
@@ -411,7 +411,7 @@ mod tests {
         assert_eq!(s.simulation.gravity, [0.0, 0.0, -9.81]);
         assert_eq!(s.fluid.density, 1000.0);
         assert_eq!(s.output.dir, PathBuf::from("out"));
-        assert_eq!(s.simulation.wall_density, WallDensity::Smooth);
+        assert_eq!(s.simulation.wall_density, WallDensity::Exact);
     }
 
     #[test]

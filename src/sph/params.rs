@@ -20,8 +20,12 @@ pub enum PressureTerms {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum WallDensity {
-    /// Blended over the voxel grid (docs/method.md (M5)-(M6)): continuous across plane switches.
+    /// The kernel integrated over the true solid from the faces within h (docs/method.md
+    /// (M15)-(M16)): exact at edges, vertices and thin plates; a shell wall falls back to
+    /// `Smooth`.
     #[default]
+    Exact,
+    /// Blended over the voxel grid (docs/method.md (M5)-(M6)): continuous across plane switches.
     Smooth,
     /// SPEC sec. 4.3: the nearest voxel's plane alone.
     Nearest,
@@ -129,7 +133,7 @@ pub(crate) fn test_params(h: f32) -> Params {
         wall_gap: 0.25 * h,
         artificial_viscosity: 0.02,
         pressure_terms: PressureTerms::Consistent,
-        wall_density: WallDensity::Smooth,
+        wall_density: WallDensity::Exact,
         dfsph: DfsphParams::default(),
     }
 }

@@ -10,6 +10,7 @@ use crate::boundary::{BoundaryMethod, BoundaryModel, Wall};
 use crate::motion::{rotation_from_deg, Keyframe, Motion};
 use crate::scene::{KindSpec, MotionSpec, Scene, WallSpec};
 use crate::sph::kernels::Kernels;
+use crate::sph::params::WallDensity;
 use crate::sph::resolution::Resolution;
 use crate::wall::topology::Topology;
 use crate::wall::{DiscreteBoundary, TriMesh, WallKind};
@@ -52,7 +53,7 @@ pub fn build_walls(scene: &Scene, placed: Vec<PlacedWall>, res: &Resolution) -> 
         .wall
         .iter()
         .zip(placed)
-        .map(|(w, p)| build_wall(w, p, res))
+        .map(|(w, p)| build_wall(w, p, res, scene.simulation.wall_density))
         .collect()
 }
 
@@ -104,7 +105,12 @@ fn place_wall(
     })
 }
 
-fn build_wall(w: &WallSpec, placed: PlacedWall, res: &Resolution) -> Result<Wall> {
+fn build_wall(
+    w: &WallSpec,
+    placed: PlacedWall,
+    res: &Resolution,
+    density: WallDensity,
+) -> Result<Wall> {
     let PlacedWall {
         label,
         mesh,
@@ -113,7 +119,7 @@ fn build_wall(w: &WallSpec, placed: PlacedWall, res: &Resolution) -> Result<Wall
     } = placed;
     let boundary = DiscreteBoundary::build(&mesh, kind, a, w.k, res.h + a, &label)?;
     let model: Box<dyn BoundaryModel> = match w.boundary {
-        BoundaryMethod::Reconstructed => Box::new(PolygonWall::new(&boundary)),
+        BoundaryMethod::Reconstructed => Box::new(PolygonWall::new(&boundary, res.h, density)),
         // Boundary particles at spacing r, half the fluid's (Akinci et al. 2012).
         BoundaryMethod::Particles => Box::new(ParticleWall::sample(
             &mesh,
