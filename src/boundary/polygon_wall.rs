@@ -104,6 +104,20 @@ fn exact_weights(
     }
 }
 
+/// The density weights a particle at `p` (body frame) takes from a reconstructed wall, as the
+/// density pass and the pressure force use them, with `near` as [`PolygonWall::new`] builds it
+/// (`NearFaces::build(boundary.mesh(), h)` for `"exact"` on a closed wall, else `None`).
+/// `None` out of reach.
+pub fn density_weights(
+    boundary: &DiscreteBoundary,
+    near: Option<&NearFaces>,
+    p: Vec3A,
+    params: &Params,
+) -> Option<WallWeights> {
+    let sample = sample_plane(boundary, near, p, params);
+    sample.d.is_finite().then_some(sample.weights)
+}
+
 /// The plane and weights seen from `p` (body frame); shell planes turned to `p`'s side.
 fn sample_plane(
     boundary: &DiscreteBoundary,
