@@ -56,6 +56,8 @@ pub struct BenchReport {
     pub peak_rss_bytes_per_particle: f64,
     /// Resident set (VmRSS) after the timed steps, per particle.
     pub rss_bytes_per_particle: f64,
+    /// Wall-clock seconds to build the scene (walls, lattice, solver) before the first step.
+    pub setup_seconds: f64,
     pub wall_voxels: usize,
     /// Heap bytes of the walls' discrete boundaries (voxels, planes, lookup tables).
     pub wall_bytes: usize,
@@ -114,7 +116,9 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
     let r = FLUID_EDGE / (2.0 * n as f64);
     let dt = opts.dt.unwrap_or(0.0005 * r / 0.02);
     ensure!(dt.is_finite() && dt > 0.0, "--dt must be a positive number");
+    let setup_start = Instant::now();
     let mut sim = Simulation::from_scene(&dam_break_scene(n, dt)?)?;
+    let setup_seconds = setup_start.elapsed().as_secs_f64();
     for _ in 0..opts.warmup {
         sim.step(f32::MAX);
     }
@@ -150,6 +154,7 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
         peak_rss_bytes: peak,
         peak_rss_bytes_per_particle: peak as f64 / particles.max(1) as f64,
         rss_bytes_per_particle: resident as f64 / particles.max(1) as f64,
+        setup_seconds,
         wall_voxels: walls.iter().map(|w| w.boundary.voxel_count()).sum(),
         wall_bytes: walls.iter().map(|w| w.boundary.heap_bytes()).sum(),
         load_average: std::fs::read_to_string("/proc/loadavg")

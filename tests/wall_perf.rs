@@ -81,3 +81,38 @@ fn box_container_4x3x1_5_at_4cm() {
         start.elapsed().as_secs_f64() * 1e9 / 1e5
     );
 }
+
+/// The faces-per-cell table of the exact wall density (docs/method.md (M15)) for the 157k dam
+/// break's tank (r = 1.2 m / 108) and for the mountain example's catching tank (r = 0.002):
+/// build time, cells, and bytes.
+#[test]
+#[ignore]
+fn near_faces_of_the_dam_break_and_mountain_tanks() {
+    use polywall::wall::near_faces::NearFaces;
+    for (name, max, min, r) in [
+        (
+            "157k dam-break tank",
+            DVec3::new(4.0, 1.5, 3.0),
+            DVec3::ZERO,
+            0.6 / 54.0,
+        ),
+        (
+            "mountain catching tank",
+            DVec3::new(0.30, 0.22, 0.20),
+            DVec3::new(-0.30, -0.22, -0.05),
+            0.002,
+        ),
+    ] {
+        let mut mesh = TriMesh::from_box(min, max);
+        mesh.invert();
+        let start = Instant::now();
+        let near = NearFaces::build(&mesh, 4.0 * r);
+        let seconds = start.elapsed().as_secs_f64();
+        let (cells, several) = near.cell_counts();
+        println!(
+            "{name}: near faces built in {seconds:.4} s, {cells} cells ({several} with several \
+             planes), {} bytes",
+            near.heap_bytes()
+        );
+    }
+}
