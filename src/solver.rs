@@ -20,7 +20,7 @@ use glam::Vec3A;
 use rayon::prelude::*;
 
 use crate::boundary::guard::{guard, GuardHits};
-use crate::boundary::Wall;
+use crate::boundary::{FluidParticle, Wall};
 use crate::motion::WallPose;
 use crate::pressure::{PressureSolver, SolveStats, StepContext, StepStages};
 use crate::sph::kernels::Kernels;
@@ -148,6 +148,47 @@ impl Solver {
                 .iter()
                 .map(|w| w.model.heap_bytes())
                 .sum::<usize>()
+    }
+
+    /// The total force each wall exerted on the fluid in the last step, in the walls' order:
+    /// the sum over particles of m times that wall's acceleration (its pressure and friction
+    /// terms), from the step's wall samples, densities and pressures at the positions the step
+    /// started from (the velocities are the current ones). For the explicit solver's wall
+    /// terms (WCSPH); zero before the first step, and particles emitted since are left out.
+    pub fn wall_forces(&self) -> Vec<Vec3A> {
+        let ctx = StepContext {
+            params: &self.params,
+            kernels: &self.kernels,
+            grid: &self.grid,
+            walls: &self.walls,
+            poses: &self.poses,
+        };
+        let p = &self.particles;
+        let n = if self.steps == 0 {
+            0
+        } else {
+            self.old_pos.len()
+        };
+        let m = self.params.mass;
+        self.walls
+            .iter()
+            .zip(ctx.wall_contexts())
+            .map(|(wall, wctx)| {
+                (0..n)
+                    .map(|i| {
+                        let particle = FluidParticle {
+                            x: self.old_pos[i],
+                            v: p.vel[i],
+                            p: p.pressure[i],
+                            rho: p.rho[i],
+                        };
+                        let mut a = Vec3A::ZERO;
+                        wall.model.add_acceleration(i, &particle, &wctx, &mut a);
+                        a * m
+                    })
+                    .sum()
+            })
+            .collect()
     }
 }
 
