@@ -1,16 +1,19 @@
 //! No particle ever ends up inside a wall (SPEC sec. 8), judged by tests independent of the
 //! solver: the winding number of the original mesh for solids and containers, and a segment test
-//! of each step's motion against the original triangles for shells.
+//! of each step's motion against the original triangles for shells, after every step. Each test
+//! also asserts that the guard acted: a run the soft wall forces alone keep dry does not test
+//! the protection.
 
 mod common;
 
-use common::{examples_dir, run_until, segment_crosses_triangle, simulation};
+use common::{assert_guard_acted, examples_dir, run_until, segment_crosses_triangle, simulation};
 use glam::DVec3;
 use polywall::wall::WallKind;
 use polywall::world::Simulation;
 
 /// Runs `sim` to `t_end`, checking after every step that no particle is inside a solid or
-/// container and that no particle's motion crossed a shell triangle. Returns (checks, crossings).
+/// container and that no particle's motion crossed a shell triangle; then that the guard acted.
+/// Returns (particle-steps inside, shell crossings).
 fn check_no_penetration(sim: &mut Simulation, t_end: f64) -> (usize, usize) {
     let mut inside_max = 0;
     let mut crossings = 0;
@@ -49,6 +52,7 @@ fn check_no_penetration(sim: &mut Simulation, t_end: f64) -> (usize, usize) {
     println!(
         "{checks} steps checked, {inside_max} particle-steps inside, {crossings} shell crossings"
     );
+    assert_guard_acted(sim);
     (inside_max, crossings)
 }
 
@@ -170,4 +174,38 @@ fn mountain_example_keeps_water_on_its_side() {
     let text = std::fs::read_to_string(dir.join("scene.toml")).unwrap();
     let mut sim = simulation(&text, &dir);
     assert_eq!(check_no_penetration(&mut sim, 0.4), (0, 0));
+}
+
+/// One particle thrown at the floor faster than a wall's reach per step (12 cm in one fixed
+/// 1 ms step, from 10.5 cm above the floor; h = 2 cm): at the start of the step no voxel was
+/// within reach, so no plane pushes it, and only the exact segment test against the mesh can
+/// stop it. The other tests here are kept dry by the plane pushes alone (0 crossings).
+#[test]
+fn particle_jumping_past_the_walls_reach_is_stopped_by_the_crossing_test() {
+    let mut sim = simulation(
+        r#"
+        [simulation]
+        particle_radius = 0.005
+        gravity = [0.0, 0.0, 0.0]
+        time_step = 0.001
+        [fluid]
+        speed_of_sound = 10.0
+        [[fluid_block]]
+        min = [0.1, 0.1, 0.1]
+        max = [0.11, 0.11, 0.11]
+        velocity = [0.0, 0.0, -120.0]
+        [[wall]]
+        box = { min = [0.0, 0.0, 0.0], max = [0.2, 0.2, 0.2] }
+        "#,
+        std::path::Path::new("."),
+    );
+    assert_eq!(sim.solver.particles.len(), 1);
+    assert_eq!(check_no_penetration(&mut sim, 0.005), (0, 0));
+    let x = sim.solver.particles.pos[0];
+    assert!(
+        sim.solver.guard_hits.crossing > 0,
+        "the crossing test never acted: {:?}",
+        sim.solver.guard_hits
+    );
+    assert!(x.z >= 0.0 && x.z < 0.01, "stopped at {x}, not on the floor");
 }

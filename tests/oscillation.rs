@@ -1,6 +1,6 @@
 //! An oscillating piston (`oscillation = { ... }`) moves as the sine it is given, judged from
 //! walls.json's transforms, and no particle enters it in any step (the guard judges the motion
-//! relative to the moving wall), judged by the box's own coordinates.
+//! relative to the moving wall), judged by the box's own coordinates; the guard must have acted.
 
 mod common;
 
@@ -46,4 +46,6 @@ fn an_oscillating_piston_follows_its_sine_and_stays_dry() {
         deepest <= 1e-6,
         "a particle reached {deepest} m inside the piston"
     );
+    // the piston pressed into the water: the guard had particles to correct
+    common::assert_guard_acted(&sim);
 }

@@ -63,6 +63,21 @@ pub fn run_counting_inside(sim: &mut Simulation, t_end: f64, max_dt: f64) -> (us
     (inside_max, vmax)
 }
 
+/// Asserts that the no-penetration guard corrected at least one particle so far (a plane push
+/// or a motion stopped by the exact crossing test): a no-penetration check of a run in which
+/// the guard never acted did not test the protection. Prints both counts.
+pub fn assert_guard_acted(sim: &Simulation) {
+    let hits = sim.solver.guard_hits;
+    println!(
+        "guard: {} plane pushes, {} crossings stopped, in {} steps",
+        hits.plane, hits.crossing, sim.solver.steps
+    );
+    assert!(
+        hits.plane + hits.crossing > 0,
+        "the guard never acted ({hits:?}): the run did not test the protection"
+    );
+}
+
 /// Positions indexed by particle id (the solver reorders particles every step).
 pub fn positions_by_id(sim: &Simulation) -> Vec<Vec3A> {
     let p = &sim.solver.particles;
