@@ -1,7 +1,7 @@
 //! Moving walls (SPEC sec. 7, 8) against facts that do not come from the solver: Galilean
 //! invariance, the tilt of a free surface under acceleration (atan(a / g)), Newton's bucket
 //! (rigid rotation and the paraboloid z0 + omega^2 r^2 / (2 g)), and no penetration of a fast
-//! paddle judged by the winding number of the original mesh moved to its pose.
+//! paddle judged after every step by the exact inside test of the original mesh at its pose.
 
 mod common;
 
@@ -11,22 +11,32 @@ use polywall::world::Simulation;
 
 const G: f32 = 9.81;
 
-/// Frames per second at which [`advance`] checks for particles inside walls.
-const CHECK_RATE: f64 = 100.0;
-
-/// Advances to `t_end`, stopping at every 1 / CHECK_RATE s to count the particles inside the
-/// moved walls; returns the sum of those counts.
+/// Advances to `t_end`, counting after every step the particles inside the walls at their
+/// poses then; returns the sum of those counts.
 fn advance(sim: &mut Simulation, t_end: f64) -> usize {
     let mut inside = 0;
     while sim.solver.time < t_end - 1e-9 {
-        let next = ((sim.solver.time * CHECK_RATE + 1e-6).floor() + 1.0) / CHECK_RATE;
-        let stop = next.min(t_end);
-        while sim.solver.time < stop - 1e-9 {
-            sim.step((stop - sim.solver.time) as f32);
-        }
-        inside += particles_inside_moved_walls(sim);
+        sim.step((t_end - sim.solver.time) as f32);
+        inside += particles_inside_walls_now(sim);
     }
     inside
+}
+
+/// Particles inside any solid or container wall at the current time, by each wall's exact
+/// inside test of its original mesh (ray-crossing parity, `wall::inside`), the particle mapped
+/// into the wall's body frame by the scene's motion at that time: not the discrete boundary
+/// the solver's walls and guard use. Cheap enough to run after every step.
+fn particles_inside_walls_now(sim: &Simulation) -> usize {
+    let t = sim.solver.time;
+    let pos = &sim.solver.particles.pos;
+    sim.solver
+        .walls
+        .iter()
+        .map(|w| {
+            let contains = w.contains_at(t);
+            pos.iter().filter(|&&p| contains(p)).count()
+        })
+        .sum()
 }
 
 /// Root-mean-square and largest speed of the fluid relative to `frame_velocity`.
@@ -40,7 +50,8 @@ fn relative_speeds(sim: &Simulation, frame_velocity: Vec3A) -> (f32, f32) {
 }
 
 /// Particles inside any wall at the current time, by the winding number of each original mesh
-/// moved to its pose (`mesh_at`, from the scene's motion in f64; not the discrete boundary).
+/// moved to its pose (`mesh_at`, from the scene's motion in f64; not the discrete boundary):
+/// a second judge, independent of `wall::inside`, for the one-particle slab test.
 fn particles_inside_moved_walls(sim: &Simulation) -> usize {
     let t = sim.solver.time;
     let moved: Vec<_> = sim
@@ -258,14 +269,30 @@ fn free_surface_of_an_accelerating_tank_tilts_to_atan_a_over_g() {
     );
 }
 
+/// What the reduced Newton's bucket measured over 0.5-1.0 s (see [`bucket`]).
+struct Bucket {
+    /// The water's rotation rate / omega (mean) and its rms velocity off rigid rotation at that
+    /// rate / (omega R) (worst sample).
+    rate: f32,
+    off_rigid: f32,
+    /// The free surface's fitted curvature / (omega^2 / (2 g)) (mean), and its rms off the
+    /// fitted paraboloid / the rise omega^2 R^2 / (2 g) (worst sample).
+    curvature: f32,
+    surface_rms: f32,
+    /// Particles inside the bucket, summed over every step's check.
+    inside: usize,
+}
+
 /// Newton's bucket, reduced for CI: the example's 48-sided bucket at half size (radius 4 cm),
 /// water 5 cm deep, spun at omega = 15 rad/s from rest. The syrupy viscosity (1 Pa s) spins it
-/// up within half a second (Ekman time H / sqrt(nu omega) = 0.4 s). Measured over 0.5-1.0 s:
-/// the water turns rigidly (velocity off omega_w z x r by a few % of omega R) at a rate omega_w
-/// within 3 % of omega, and its free surface is the paraboloid z0 + omega^2 r^2 / (2 g) within
-/// the tolerance below.
-#[test]
-fn newtons_bucket_reaches_rigid_rotation_with_a_parabolic_surface() {
+/// up within half a second (Ekman time H / sqrt(nu omega) = 0.4 s). Measured once, over 0.5-1.0 s,
+/// and shared by the tests that judge it.
+fn bucket() -> &'static Bucket {
+    static BUCKET: std::sync::OnceLock<Bucket> = std::sync::OnceLock::new();
+    BUCKET.get_or_init(measure_bucket)
+}
+
+fn measure_bucket() -> Bucket {
     let (radius, depth, omega) = (0.04f32, 0.05f32, 15.0f32);
     let toml = format!(
         r#"
@@ -322,35 +349,60 @@ fn newtons_bucket_reaches_rigid_rotation_with_a_parabolic_surface() {
         curvature += c / paraboloid / samples as f32;
         worst_rms = worst_rms.max(rms);
     }
+    let b = Bucket {
+        rate,
+        off_rigid,
+        curvature,
+        surface_rms: worst_rms / rise,
+        inside,
+    };
     eprintln!(
-        "bucket: water turns at {rate:.3} omega (rms {off_rigid:.3} omega R off rigid rotation); surface curvature {curvature:.3} of omega^2/(2g), rms {:.3} of the rise {rise:.4} m off the fitted paraboloid",
-        worst_rms / rise
+        "bucket: water turns at {:.4} omega (rms {:.4} omega R off rigid rotation); surface curvature {:.4} of omega^2/(2g), rms {:.4} of the rise {rise:.4} m off the fitted paraboloid; {} steps, guard {} plane pushes, {} crossings",
+        b.rate, b.off_rigid, b.curvature, b.surface_rms, sim.solver.steps, sim.solver.guard_hits.plane, sim.solver.guard_hits.crossing
     );
-    assert_eq!(inside, 0, "particles inside the spinning bucket");
+    b
+}
+
+/// The spun-up water turns rigidly at the bucket's rate (velocity off omega_w z x r by under
+/// 8 % of omega R, omega_w within 3 % of omega), its surface is a paraboloid (rms off the fitted
+/// one under 10 % of the rise), and no particle is inside the bucket after any step.
+#[test]
+fn newtons_bucket_reaches_rigid_rotation_with_a_parabolic_surface() {
+    let b = bucket();
+    assert_eq!(b.inside, 0, "particles inside the spinning bucket");
     // rigid rotation at the bucket's rate (with the wall velocity at the foot point instead of
     // the F_v-weighted centroid the water lagged at 0.957 omega)
     assert!(
-        off_rigid < 0.08,
-        "velocity off rigid rotation by {off_rigid} omega R"
-    );
-    assert!((rate - 1.0).abs() < 0.03, "water turns at {rate} omega");
-    // the surface: a paraboloid, with the curvature omega^2 / (2 g) within 20 % (measured:
-    // 12-13 % short; the rate above is right, so the shortfall is in the surface's response,
-    // not in the wall's drag)
-    assert!(
-        worst_rms < 0.1 * rise,
-        "surface off a paraboloid by {worst_rms} m rms"
+        b.off_rigid < 0.08,
+        "velocity off rigid rotation by {} omega R",
+        b.off_rigid
     );
     assert!(
-        (curvature - 1.0).abs() < 0.2,
-        "curvature {curvature} of omega^2/(2g)"
+        (b.rate - 1.0).abs() < 0.03,
+        "water turns at {} omega",
+        b.rate
     );
+    assert!(
+        b.surface_rms < 0.1,
+        "surface off a paraboloid by {} of the rise",
+        b.surface_rms
+    );
+}
+
+/// The paraboloid's curvature is omega^2 / (2 g) within 10 %. The rate above is right, so a
+/// shortfall is in the surface's response, not in the wall's drag.
+/// (Measured: 0.915, 8.5 % short, with the water turning at 1.014 omega; 0.954 of it is the
+/// measure, top particle centres r below the surface along its normal, the rest unexplained.)
+#[test]
+fn newtons_bucket_surface_has_the_curvature_omega2_over_2g() {
+    let c = bucket().curvature;
+    assert!((c - 1.0).abs() < 0.1, "curvature {c} of omega^2/(2g)");
 }
 
 const BUCKET_R: f32 = 0.002;
 
 /// A fast paddle (tip speed 2.7 m/s, three times sqrt(g H) and 2.8 times the water's rms speed
-/// of 0.97 m/s) started impulsively in a tank: every 0.01 s, no particle is inside the paddle
+/// of 0.97 m/s) started impulsively in a tank: after every step, no particle is inside the paddle
 /// or outside the tank, judged by the winding number of the original meshes moved to their
 /// poses. The blade is
 /// 1.2 cm thick; its voxels are 4 mm (3 per thickness: at the default 1 cm a voxel's nearest
@@ -381,7 +433,7 @@ fn fast_paddle_lets_no_particle_into_itself() {
     let mut sim = simulation(&toml, &examples_dir());
     let start_count = sim.solver.particles.len();
     let (mut inside, mut rms_fluid, mut max_fluid) = (0, 0.0f32, 0.0f32);
-    let checks = 30;
+    let checks = 30; // samples of the water's speed; the inside count runs every step
     for k in 1..=checks {
         inside += advance(&mut sim, 0.01 * k as f64);
         let (rms, max) = relative_speeds(&sim, Vec3A::ZERO);
@@ -393,7 +445,12 @@ fn fast_paddle_lets_no_particle_into_itself() {
         "paddle: tip {tip:.2} m/s, water rms speed {rms_fluid:.3} m/s (mean over 0.3 s), fastest particle {max_fluid:.3} m/s; {} steps, {} guard crossings, {} plane pushes",
         sim.solver.steps, sim.solver.guard_hits.crossing, sim.solver.guard_hits.plane
     );
-    assert_eq!(inside, 0, "particles inside a wall (summed over checks)");
+    assert_eq!(
+        inside, 0,
+        "particles inside a wall (summed over every step)"
+    );
+    // the protection was needed: the guard corrected particles (so the count above judged it)
+    common::assert_guard_acted(&sim);
     assert_eq!(sim.solver.particles.len(), start_count, "particles lost");
     assert!(tip > 2.5 * rms_fluid, "water faster than the blade tip");
     // the paddle really stirred: the water moves, and would have been swept into the blade
@@ -440,6 +497,8 @@ fn slab_faster_than_its_thickness_per_step_carries_a_particle_along() {
             "particle at {x} behind the slab's front {front}"
         );
     }
-    // carried along at the slab's speed
+    // carried along at the slab's speed, by the guard judging the relative motion (measured:
+    // one push back from the plane the particle saw, after which it moves with the slab)
     assert!((sim.solver.particles.vel[0].x - 25.0).abs() < 1.0);
+    common::assert_guard_acted(&sim);
 }
