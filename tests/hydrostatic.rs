@@ -1,5 +1,8 @@
-//! Fluid at rest in a box tank (SPEC sec. 10): after settling, density next to walls, edges and
-//! corners is rho0 like the bulk, the bottom pressure is rho0 g H, and the fluid is at rest.
+//! Fluid at rest in a box tank (SPEC sec. 10): after settling, density at faces, edges and
+//! corners (binned apart) is rho0 like the bulk, the bulk's pressure gradient is -rho0 g and its
+//! floor value rho0 g H, the walls' force carries the fluid's weight, and the fluid is at rest;
+//! each with the tank's walls on voxel faces and shifted half a voxel. Checks that fail today
+//! are ignored with the measured figure in their reason.
 
 mod common;
 
@@ -54,42 +57,89 @@ fn side_dist(x: Vec3A) -> f32 {
     x.x.min(x.y).min(W - x.x).min(W - x.y)
 }
 
-/// Density next to walls, edges and corners equals rho0 like the bulk (no deficiency).
+/// Density next to walls, edges and corners equals rho0 like the bulk (no deficiency), as one
+/// mean over every particle within h of a wall (the features apart: the tests below).
 #[test]
 fn hydrostatic_tank_has_rest_density_next_to_walls() {
-    let (sim, surface) = settled_tank(0.0);
-    let p = &sim.solver.particles;
-    let (rho0, h) = (sim.solver.params.rho0, sim.solver.params.h);
-    let (mut near, mut bulk) = (Vec::new(), Vec::new());
-    for (i, x) in p.pos.iter().enumerate() {
-        if x.z > surface - h {
-            continue; // the free-surface band is legitimately under-dense
-        }
-        let e = p.rho[i] / rho0 - 1.0;
-        if side_dist(*x).min(x.z) < h {
-            near.push(e);
-        } else {
-            bulk.push(e);
-        }
-    }
-    let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
-    let (near_mean, bulk_mean) = (mean(&near), mean(&bulk));
+    let w = settled_window();
+    let near = w.near_wall();
+    let bulk = w.feature(Feature::Bulk);
     println!(
-        "surface {surface:.4} m; within h of a wall: n = {}, mean density error {:+.3} %; bulk: n = {}, {:+.3} %",
-        near.len(),
-        100.0 * near_mean,
-        bulk.len(),
-        100.0 * bulk_mean
+        "within h of a wall: {} samples, mean density error {:+.3} %; bulk: {} samples, {:+.3} %",
+        near.1,
+        100.0 * near.0,
+        bulk.1,
+        100.0 * bulk.0
     );
-    assert!(near.len() > 100 && bulk.len() > 20);
+    assert!(near.1 > 1000 && bulk.1 > 200);
+    assert!(near.0.abs() < 0.01, "near-wall density error {}", near.0);
     assert!(
-        near_mean.abs() < 0.01,
-        "near-wall density error {near_mean}"
+        near.0 > bulk.0 - 0.005,
+        "near-wall deficiency against bulk: {} vs {}",
+        near.0,
+        bulk.0
     );
+}
+
+/// Where a particle of the tank is, by how many of its walls (4 sides and the floor) lie
+/// within the kernel support h of it: none (bulk), one (a face), two (an edge), three (a corner).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Feature {
+    Bulk = 0,
+    Face = 1,
+    Edge = 2,
+    Corner = 3,
+}
+
+fn feature(x: Vec3A, h: f32) -> Feature {
+    let d = [x.x, x.y, W - x.x, W - x.y, x.z];
+    match d.iter().filter(|&&d| d < h).count() {
+        0 => Feature::Bulk,
+        1 => Feature::Face,
+        2 => Feature::Edge,
+        _ => Feature::Corner,
+    }
+}
+
+/// The bound on a feature's mean density error: issue 14's 0.5 % of rho0, the accuracy a
+/// reconstructed wall claims at faces, edges and corners alike (twice the compression the
+/// bulk of this tank shows, so a bin that meets it is no worse than the fluid away from walls).
+const FEATURE_BOUND: f64 = 0.005;
+
+fn assert_feature_density(which: Feature) {
+    let w = settled_window();
+    let (e, n) = w.feature(which);
+    let bulk = w.feature(Feature::Bulk);
+    println!(
+        "{which:?}: mean density error {:+.3} % of rho0 over {n} samples (bulk {:+.3} %)",
+        100.0 * e,
+        100.0 * bulk.0
+    );
+    assert!(n >= 100, "only {n} samples");
     assert!(
-        near_mean > bulk_mean - 0.005,
-        "near-wall deficiency against bulk: {near_mean} vs {bulk_mean}"
+        e.abs() < FEATURE_BOUND,
+        "{which:?}: mean density error {:+.3} % of rho0",
+        100.0 * e
     );
+}
+
+/// Particles within h of exactly one wall (a side or the floor) have rest density on average.
+#[test]
+fn hydrostatic_tank_has_rest_density_at_faces() {
+    assert_feature_density(Feature::Face);
+}
+
+/// Particles within h of two walls (a vertical edge, or where a side meets the floor).
+#[test]
+fn hydrostatic_tank_has_rest_density_at_edges() {
+    assert_feature_density(Feature::Edge);
+}
+
+/// Particles within h of two sides and the floor (the four floor corners).
+#[test]
+#[ignore = "measured -1.448 % of rho0 (367 samples over 3.0-3.5 s; -0.527 % with the tank off the voxel grid): one plane at a room corner misses part of the wall (issue 14)"]
+fn hydrostatic_tank_has_rest_density_at_corners() {
+    assert_feature_density(Feature::Corner);
 }
 
 /// Pressed particles keep their distance: a pressure force that fades as r -> 0 (the poly6
@@ -138,53 +188,150 @@ fn bulk_pressure_fit(sim: &Simulation, surface: f32, offset: f32) -> (f64, f64) 
     (slope, (sp - slope * sz) / n)
 }
 
-/// Over the settled window (10 snapshots 0.05 s apart after `settled_tank`): the bulk
-/// pressure fitted linearly in height, averaged (WCSPH pressure is noisy from one step to the
-/// next), as (dp/dz, p at the floor / rho0 g H), and the largest rms speed / sqrt(g H), with
-/// H the water's depth at rest density.
-/// Measured once and shared by the tests that judge it.
-fn settled_window() -> (f64, f64, f64) {
-    static WINDOW: std::sync::OnceLock<(f64, f64, f64)> = std::sync::OnceLock::new();
-    *WINDOW.get_or_init(|| measure_settled_window(0.0))
+/// What the settled window (10 snapshots 0.05 s apart after `settled_tank`) measured. WCSPH
+/// pressure is noisy from one step to the next, so the fits are averaged over the snapshots.
+struct Window {
+    /// The bulk pressure fitted linearly in height: dp/dz (Pa/m) and p at the floor / rho0 g H,
+    /// with H the water's depth at rest density.
+    slope: f64,
+    floor: f64,
+    /// -rho0 g (Pa/m).
+    gradient: f64,
+    /// The largest rms speed / sqrt(g H).
+    rms: f64,
+    /// The tank's vertical wall force on the fluid over the fluid's weight M g: averaged over
+    /// every step of the window (the impulse the wall gave over the window's duration), and
+    /// the smallest and largest single-step values.
+    force: f64,
+    force_range: (f64, f64),
+    /// The guard's share of the support, from the fluid's momentum balance over the window:
+    /// (change of vertical momentum - impulse of wall force and gravity) / (M g T), and its
+    /// plane pushes per step.
+    guard_share: f64,
+    guard_pushes_per_step: f64,
+    /// Per [`Feature`]: the sum of rho/rho0 - 1 and the samples, over the snapshots, without
+    /// the free-surface band (within h of the surface, legitimately under-dense).
+    features: [(f64, usize); 4],
 }
 
-fn measure_settled_window(offset: f32) -> (f64, f64, f64) {
+impl Window {
+    /// The mean density error of a feature and its sample count.
+    fn feature(&self, f: Feature) -> (f64, usize) {
+        let (s, n) = self.features[f as usize];
+        (s / n.max(1) as f64, n)
+    }
+
+    /// Faces, edges and corners together.
+    fn near_wall(&self) -> (f64, usize) {
+        let (s, n) = self.features[1..]
+            .iter()
+            .fold((0.0, 0), |(s, n), b| (s + b.0, n + b.1));
+        (s / n.max(1) as f64, n)
+    }
+}
+
+/// The window of the tank on the voxel grid, measured once and shared by the tests that judge it.
+fn settled_window() -> &'static Window {
+    static WINDOW: std::sync::OnceLock<Window> = std::sync::OnceLock::new();
+    WINDOW.get_or_init(|| measure_settled_window(0.0))
+}
+
+/// The window of the tank shifted half a voxel (its walls through voxel centres).
+fn off_grid_window() -> &'static Window {
+    static WINDOW: std::sync::OnceLock<Window> = std::sync::OnceLock::new();
+    WINDOW.get_or_init(|| measure_settled_window(0.5 * 2.0 * R))
+}
+
+fn measure_settled_window(offset: f32) -> Window {
     let (mut sim, surface) = settled_tank(offset);
     let g = 9.81f64;
     let rho0 = sim.solver.params.rho0 as f64;
-    let (mut slope, mut floor, mut rms) = (0.0, 0.0, 0.0f64);
+    let h = sim.solver.params.h;
+    // H: the depth of the tank's water at rest density, its mass over rho0 and the floor area;
+    // rho0 g H is then the column's weight per floor area, which the floor must carry
+    let mass = sim.solver.particles.len() as f64 * sim.solver.params.mass as f64;
+    let depth = mass / (rho0 * (W as f64).powi(2));
+    let weight = mass * g;
+    let mut w = Window {
+        slope: 0.0,
+        floor: 0.0,
+        gradient: -rho0 * g,
+        rms: 0.0,
+        force: 0.0,
+        force_range: (f64::MAX, f64::MIN),
+        guard_share: 0.0,
+        guard_pushes_per_step: 0.0,
+        features: [(0.0, 0); 4],
+    };
+    let momentum = |sim: &Simulation| {
+        let m = sim.solver.params.mass as f64;
+        sim.solver
+            .particles
+            .vel
+            .iter()
+            .map(|v| m * v.z as f64)
+            .sum::<f64>()
+    };
+    let (mut impulse, t0, p0) = (0.0f64, sim.solver.time, momentum(&sim));
+    let (steps0, pushes0) = (sim.solver.steps, sim.solver.guard_hits.plane);
     let samples = 10;
     for k in 1..=samples {
         let t = sim.solver.time + 0.05;
         while sim.solver.time < t {
-            sim.step(1.0);
+            let dt = sim.step(1.0) as f64;
+            let fz = sim.solver.wall_forces()[0].z as f64 / weight;
+            impulse += fz * dt;
+            w.force_range = (w.force_range.0.min(fz), w.force_range.1.max(fz));
         }
         let (s, f) = bulk_pressure_fit(&sim, surface, offset);
-        slope += s / samples as f64;
-        floor += f / samples as f64;
-        let v = &sim.solver.particles.vel;
-        let ms = v.iter().map(|v| v.length_squared() as f64).sum::<f64>() / v.len() as f64;
-        rms = rms.max(ms.sqrt());
+        w.slope += s / samples as f64;
+        w.floor += f / samples as f64;
+        let p = &sim.solver.particles;
+        let ms = p.vel.iter().map(|v| v.length_squared() as f64).sum::<f64>() / p.len() as f64;
+        w.rms = w.rms.max(ms.sqrt());
+        for (i, x) in p.pos.iter().enumerate() {
+            let x = *x - Vec3A::splat(offset);
+            if x.z < surface - h {
+                let bin = &mut w.features[feature(x, h) as usize];
+                bin.0 += (p.rho[i] as f64) / rho0 - 1.0;
+                bin.1 += 1;
+            }
+        }
         println!(
             "snapshot {k}: dp/dz {s:.0} Pa/m, p(0) {f:.0} Pa, rms speed {:.4} m/s",
             ms.sqrt()
         );
     }
-    // H: the depth of the tank's water at rest density, its mass over rho0 and the floor area;
-    // rho0 g H is then the column's weight per floor area, which the floor must carry
-    let prm = &sim.solver.params;
-    let depth = sim.solver.particles.len() as f64 * prm.mass as f64 / (rho0 * (W as f64).powi(2));
-    let want = rho0 * g * depth;
-    let vref = (g * depth).sqrt();
+    let span = sim.solver.time - t0;
+    w.force = impulse / span;
+    w.guard_share = (momentum(&sim) - p0) / (weight * span) + 1.0 - w.force;
+    w.guard_pushes_per_step =
+        (sim.solver.guard_hits.plane - pushes0) as f64 / (sim.solver.steps - steps0) as f64;
+    w.floor /= rho0 * g * depth;
+    w.rms /= (g * depth).sqrt();
+    let fe = |f| {
+        let (e, n) = w.feature(f);
+        format!("{f:?} {:+.3} % (n {n})", 100.0 * e)
+    };
     println!(
-        "mean bulk fit: dp/dz = {slope:.0} Pa/m (-rho0 g = {:.0}), p(0) = {floor:.0} Pa = {:.3} rho0 g H (H = {depth:.4} m, the water's depth at rho0) = {:.3} rho0 g H_s (H_s the settled surface, {surface:.4} m, {:+.1} % off H); largest rms speed {rms:.4} m/s = {:.4} sqrt(g H)",
-        -rho0 * g,
-        floor / want,
-        floor / (rho0 * g * surface as f64),
+        "offset {offset} m: mean bulk fit dp/dz = {:.0} Pa/m = {:.4} of -rho0 g ({:.0}); p(0) = {:.4} rho0 g H (H = {depth:.4} m, the water's depth at rho0; settled surface {surface:.4} m, {:+.1} % off H); largest rms speed {:.4} sqrt(g H); wall force {:.4} M g (time mean; single steps {:.4}-{:.4}), guard {:.4} M g ({:.1} plane pushes per step); density {}, {}, {}, {}",
+        w.slope,
+        w.slope / w.gradient,
+        w.gradient,
+        w.floor,
         100.0 * (surface as f64 / depth - 1.0),
-        rms / vref
+        w.rms,
+        w.force,
+        w.force_range.0,
+        w.force_range.1,
+        w.guard_share,
+        w.guard_pushes_per_step,
+        fe(Feature::Bulk),
+        fe(Feature::Face),
+        fe(Feature::Edge),
+        fe(Feature::Corner),
     );
-    (slope, floor / want, rms / vref)
+    w
 }
 
 /// The column carries rho0 g H at the bottom: the bulk pressure, fitted linearly in height and
@@ -193,17 +340,76 @@ fn measure_settled_window(offset: f32) -> (f64, f64, f64) {
 /// particles show: WCSPH's clamped free surface crowds its top layer, which sits 2.7 % lower.
 #[test]
 fn hydrostatic_tank_has_hydrostatic_bottom_pressure() {
-    let (_, floor, _) = settled_window();
+    let floor = settled_window().floor;
     assert!(
         (floor - 1.0).abs() < 0.05,
         "bottom pressure {floor} rho0 g H"
     );
 }
 
+/// The same with the tank's walls through voxel centres.
+#[test]
+fn hydrostatic_tank_off_the_voxel_grid_has_hydrostatic_bottom_pressure() {
+    let floor = off_grid_window().floor;
+    assert!(
+        (floor - 1.0).abs() < 0.05,
+        "bottom pressure {floor} rho0 g H"
+    );
+}
+
+fn assert_gradient(w: &Window) {
+    let ratio = w.slope / w.gradient;
+    assert!(
+        (ratio - 1.0).abs() < 0.05,
+        "dp/dz {:.0} Pa/m = {ratio:.4} of -rho0 g",
+        w.slope
+    );
+}
+
+/// The bulk's pressure gradient is -rho0 g within 5 %: the bottom-pressure check alone lets a
+/// wrong gradient pass when the surface is off the other way.
+#[test]
+#[ignore = "measured dp/dz = 1.065 of -rho0 g (-10,452 Pa/m against -9,810) over 3.0-3.5 s: the settled WCSPH column is 6.5 % too steep in its bulk"]
+fn hydrostatic_tank_has_pressure_gradient_rho0_g() {
+    assert_gradient(settled_window());
+}
+
+/// The same with the tank's walls through voxel centres.
+#[test]
+#[ignore = "measured dp/dz = 1.091 of -rho0 g (-10,701 Pa/m against -9,810) over 3.0-3.5 s: the settled WCSPH column is 9.1 % too steep in its bulk"]
+fn hydrostatic_tank_off_the_voxel_grid_has_pressure_gradient_rho0_g() {
+    assert_gradient(off_grid_window());
+}
+
+fn assert_floor_carries_weight(w: &Window) {
+    assert!(
+        (w.force - 1.0).abs() < 0.01,
+        "the tank's vertical wall force is {:.4} of the fluid's weight",
+        w.force
+    );
+}
+
+/// The floor carries the fluid's weight: the tank's vertical wall force on the fluid, averaged
+/// over the window, is M g within 1 %. Pair forces cancel in pairs, so at rest this is what
+/// must hold the water up; a wall too weak lets the guard carry the water instead (its pushes
+/// are not wall force), and a fluid still settling shows as a mean acceleration.
+#[test]
+#[ignore = "measured 0.451 M g over 3.0-3.5 s, the guard 0.549 M g (784 plane pushes per step): the energy-consistent wall term does not balance a uniform pressure, so the guard holds the wall layer at the gap (docs/validation.md)"]
+fn hydrostatic_tank_floor_carries_the_weight() {
+    assert_floor_carries_weight(settled_window());
+}
+
+/// The same with the tank's walls through voxel centres.
+#[test]
+#[ignore = "measured 0.522 M g over 3.0-3.5 s, the guard 0.478 M g (834 plane pushes per step): as on the voxel grid, the guard holds the wall layer at the gap"]
+fn hydrostatic_tank_off_the_voxel_grid_floor_carries_the_weight() {
+    assert_floor_carries_weight(off_grid_window());
+}
+
 /// The settled column is at rest: rms speed below 1 % of sqrt(g H) in every snapshot.
 #[test]
 fn hydrostatic_tank_comes_to_rest() {
-    let (_, _, rms) = settled_window();
+    let rms = settled_window().rms;
     assert!(rms < 0.01, "residual rms speed {rms} sqrt(g H)");
 }
 
@@ -211,7 +417,40 @@ fn hydrostatic_tank_comes_to_rest() {
 /// alignment of mesh and voxel grid is special for a user's scene.
 #[test]
 fn hydrostatic_tank_off_the_voxel_grid_comes_to_rest() {
-    let (_, _, rms) = measure_settled_window(0.5 * 2.0 * R);
+    let rms = off_grid_window().rms;
+    assert!(rms < 0.01, "residual rms speed {rms} sqrt(g H)");
+}
+
+/// The shipped tank (examples/hydrostatic) at its own settings, the default artificial
+/// viscosity included, comes to rest as the tests' more viscous tank does: after 3 s, rms speed
+/// below 1 % of sqrt(g H) in 10 snapshots 0.05 s apart.
+#[test]
+#[ignore = "measured 0.1045 sqrt(g H) largest rms speed over 3.0-3.5 s: at the default artificial viscosity 0.02 the shipped tank still sloshes, 10x the bound"]
+fn shipped_hydrostatic_tank_comes_to_rest_at_default_settings() {
+    let dir = common::examples_dir().join("hydrostatic");
+    let text = std::fs::read_to_string(dir.join("scene.toml")).unwrap();
+    let mut sim = simulation(&text, &dir);
+    let prm = &sim.solver.params;
+    let area = 0.2f64 * 0.2; // the shipped box's floor
+    let depth = sim.solver.particles.len() as f64 * prm.mass as f64 / (prm.rho0 as f64 * area);
+    let vref = (9.81 * depth).sqrt();
+    while sim.solver.time < 3.0 {
+        sim.step(1.0);
+    }
+    let mut rms = 0.0f64;
+    for _ in 0..10 {
+        let t = sim.solver.time + 0.05;
+        while sim.solver.time < t {
+            sim.step(1.0);
+        }
+        let v = &sim.solver.particles.vel;
+        let ms = v.iter().map(|v| v.length_squared() as f64).sum::<f64>() / v.len() as f64;
+        rms = rms.max(ms.sqrt() / vref);
+    }
+    println!(
+        "shipped tank (artificial viscosity {}): largest rms speed {rms:.4} sqrt(g H) (H = {depth:.4} m)",
+        sim.solver.params.artificial_viscosity
+    );
     assert!(rms < 0.01, "residual rms speed {rms} sqrt(g H)");
 }
 
