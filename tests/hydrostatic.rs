@@ -102,8 +102,10 @@ fn feature(x: Vec3A, h: f32) -> Feature {
 }
 
 /// The bound on a feature's mean density error: issue 14's 0.5 % of rho0, the accuracy a
-/// reconstructed wall claims at faces, edges and corners alike (twice the compression the
-/// bulk of this tank shows, so a bin that meets it is no worse than the fluid away from walls).
+/// reconstructed wall claims at faces, edges and corners alike; the bulk of this tank is
+/// compressed +0.25 %, so a bin may exceed the bulk by about as much again. Free particles
+/// settle where their density matches the pressure, so faces and edges fail on excess
+/// compression; a corner fails where its pinned particles cannot make up a missing wall.
 const FEATURE_BOUND: f64 = 0.005;
 
 fn assert_feature_density(which: Feature) {
