@@ -236,10 +236,11 @@ fn unstable_runs_and_unstable_steps_are_refused() {
         "{message}"
     );
     assert!(!dir.join("a/frames/frame_00000.ply").exists());
-    // a run that blows up (a voxel far larger than the tank) stops with the time and the place
+    // a run that blows up (the planes of a voxel far larger than the tank; the exact wall
+    // density does not use voxels) stops with the time and the place
     let scene = scene_in(
         &dir,
-        &tank("").replace(
+        &tank("wall_density = \"smooth\"").replace(
             "max = [0.4, 0.2, 0.5] }",
             "max = [0.4, 0.2, 0.5] }\nvoxel_size = 100",
         ),
