@@ -33,14 +33,14 @@ fig, ax = plt.subplots(figsize=(10, 5))
 width = 0.27
 for k, (mode, colour) in enumerate([("nearest", "#bbbbbb"), ("smooth", "#6a9fd4"), ("exact", "#d4553a")]):
     xs = [i + (k - 1) * width for i in range(len(rows))]
-    ax.bar(xs, [max(r[1][mode], 1e-6) for r in rows], width, label=f'wall_density = "{mode}"', color=colour)
+    ax.bar(xs, [max(r[1][mode], 1e-8) for r in rows], width, label=f'wall_density = "{mode}"', color=colour)
 ax.set_yscale("log")
-ax.set_ylim(1e-6, 1.0)
+ax.set_ylim(1e-8, 1.0)
 ax.axhline(0.005, color="black", lw=0.8, ls="--")
 ax.text(len(rows) - 0.5, 0.0055, "issue bound 0.5 % rho0", ha="right", va="bottom", fontsize=8)
 ax.set_xticks(range(len(rows)))
 ax.set_xticklabels([r[0] for r in rows], rotation=40, ha="right", fontsize=8)
-ax.set_ylabel("largest |wall density error| / rho0 at lattice sites within h")
+ax.set_ylabel("largest |error| / rho0, sites within h")
 ax.legend(fontsize=8, loc="upper left")
 fig.tight_layout()
 out = Path(__file__).with_name("wall_density_errors.png")
