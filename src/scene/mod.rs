@@ -147,6 +147,21 @@ pub struct FluidBlockSpec {
     pub velocity: [f64; 3],
 }
 
+/// `[[fluid_mesh]]`: a closed triangle mesh filled with the fluid lattice, placed like a wall.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FluidMeshSpec {
+    pub mesh: PathBuf,
+    #[serde(default = "one")]
+    pub scale: f64,
+    #[serde(default)]
+    pub rotate_deg: [f64; 3],
+    #[serde(default)]
+    pub translate: [f64; 3],
+    #[serde(default)]
+    pub velocity: [f64; 3],
+}
+
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EmitterSpec {
@@ -301,6 +316,8 @@ pub struct Scene {
     pub fluid: FluidSpec,
     #[serde(default)]
     pub fluid_block: Vec<FluidBlockSpec>,
+    #[serde(default)]
+    pub fluid_mesh: Vec<FluidMeshSpec>,
     #[serde(default)]
     pub emitter: Vec<EmitterSpec>,
     #[serde(default)]

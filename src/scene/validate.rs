@@ -63,6 +63,11 @@ impl Scene {
             )?;
             finite3(&format!("{key}.velocity"), b.velocity)?;
         }
+        for (i, m) in self.fluid_mesh.iter().enumerate() {
+            let key = format!("fluid_mesh[{i}]");
+            check_placement(&key, m.scale, m.rotate_deg, m.translate)?;
+            finite3(&format!("{key}.velocity"), m.velocity)?;
+        }
         for (i, e) in self.emitter.iter().enumerate() {
             check_emitter(&format!("emitter[{i}]"), e)?;
         }
@@ -71,8 +76,11 @@ impl Scene {
                 "output.formats is empty: name at least one of \"ply\", \"vtk\", \"bgeo\"".into(),
             );
         }
-        if self.fluid_block.is_empty() && self.emitter.is_empty() {
-            return Err("the scene has no fluid: add a [[fluid_block]] or an [[emitter]]".into());
+        if self.fluid_block.is_empty() && self.fluid_mesh.is_empty() && self.emitter.is_empty() {
+            return Err(
+                "the scene has no fluid: add a [[fluid_block]], a [[fluid_mesh]] or an [[emitter]]"
+                    .into(),
+            );
         }
         for (i, w) in self.wall.iter().enumerate() {
             check_wall(&format!("wall[{i}]"), w)?;
@@ -131,9 +139,7 @@ fn check_wall(key: &str, w: &WallSpec) -> Result<(), String> {
         (None, Some(b)) => check_box(&format!("{key}.box"), b)?,
         (Some(_), None) => {}
     }
-    finite3(&format!("{key}.translate"), w.translate)?;
-    finite3(&format!("{key}.rotate_deg"), w.rotate_deg)?;
-    positive(&format!("{key}.scale"), w.scale)?;
+    check_placement(key, w.scale, w.rotate_deg, w.translate)?;
     if let Auto::Value(a) = w.voxel_size {
         positive(&format!("{key}.voxel_size"), a)?;
     }
@@ -144,6 +150,18 @@ fn check_wall(key: &str, w: &WallSpec) -> Result<(), String> {
         check_motion(&format!("{key}.motion"), m)?;
     }
     Ok(())
+}
+
+/// The placement keys walls and fluid meshes share: a positive scale, finite angles and shift.
+fn check_placement(
+    key: &str,
+    scale: f64,
+    rotate_deg: [f64; 3],
+    translate: [f64; 3],
+) -> Result<(), String> {
+    finite3(&format!("{key}.translate"), translate)?;
+    finite3(&format!("{key}.rotate_deg"), rotate_deg)?;
+    positive(&format!("{key}.scale"), scale)
 }
 
 fn check_motion(key: &str, m: &MotionSpec) -> Result<(), String> {

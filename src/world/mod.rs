@@ -3,6 +3,7 @@
 //! the scene's size was estimated and checked ([`size`]).
 
 pub mod emitter;
+pub mod fluid_mesh;
 pub mod size;
 pub mod walls;
 
@@ -19,6 +20,7 @@ use crate::sph::params::{DfsphParams, Params, SolverKind};
 use crate::sph::particles::Particles;
 use crate::sph::resolution::Resolution;
 use emitter::Emitter;
+use fluid_mesh::PlacedFluidMesh;
 
 /// Everything needed to run a scene.
 pub struct Simulation {
@@ -46,15 +48,21 @@ impl Simulation {
         // Walls first: the fluid lattice is cut against them.
         let mut warnings = Vec::new();
         let placed = walls::place_walls(scene, &res, &mut warnings)?;
-        check_sizes(scene, &res, sim.duration, &placed)?;
+        let fluid_meshes = fluid_mesh::place_fluid_meshes(scene)?;
+        check_sizes(scene, &res, sim.duration, &placed, &fluid_meshes)?;
         let walls = walls::build_walls(scene, placed, &res)?;
         let wall_gap = match sim.wall_gap {
             // r: particle centres half a spacing from the wall, as in the lattice itself
             Auto::Auto => res.radius,
             Auto::Value(g) => g,
         };
-        let (particles, drops) = fill_blocks(scene, &walls, wall_gap as f32, &res)?;
-        let bounds = scene_bounds(scene, &walls);
+        let mut fluid = StartFluid::new(&walls, wall_gap as f32, scene.fluid.density as f32);
+        fill_blocks(scene, &res, &mut fluid)?;
+        fluid_mesh::fill_meshes(&fluid_meshes, &res, &mut fluid, &mut warnings)?;
+        let StartFluid {
+            particles, drops, ..
+        } = fluid;
+        let bounds = scene_bounds(scene, &walls, &fluid_meshes);
         let domain = match &sim.domain {
             Some(d) => (v3(d.min).as_vec3a(), v3(d.max).as_vec3a()),
             None => {
@@ -74,7 +82,7 @@ impl Simulation {
         )?;
         let sound_speed = match scene.fluid.speed_of_sound {
             Auto::Value(c) => c,
-            Auto::Auto => auto_sound_speed(scene, &walls, bounds, res.h),
+            Auto::Auto => auto_sound_speed(scene, &walls, &fluid_meshes, bounds, res.h),
         };
         let params = make_params(scene, &res, sound_speed, wall_gap);
         let pressure_solver: Box<dyn PressureSolver> = match sim.solver {
@@ -107,8 +115,15 @@ impl Simulation {
     pub fn estimate_size(scene: &Scene, duration: f64) -> Result<size::SizeEstimate> {
         let res = Resolution::new(scene.simulation.particle_radius, scene.fluid.density);
         let placed = walls::place_walls(scene, &res, &mut Vec::new())?;
+        let fluid_meshes = fluid_mesh::place_fluid_meshes(scene)?;
         let sizes = wall_sizes(scene, &placed);
-        Ok(size::SizeEstimate::new(scene, &res, duration, &sizes))
+        Ok(size::SizeEstimate::new(
+            scene,
+            &res,
+            duration,
+            &sizes,
+            &mesh_refs(&fluid_meshes),
+        ))
     }
 
     /// Refuses `scene` run for `duration` where its size estimate exceeds a limit of
@@ -117,7 +132,8 @@ impl Simulation {
     pub fn check_size(scene: &Scene, duration: f64) -> Result<()> {
         let res = Resolution::new(scene.simulation.particle_radius, scene.fluid.density);
         let placed = walls::place_walls(scene, &res, &mut Vec::new())?;
-        check_sizes(scene, &res, duration, &placed)
+        let fluid_meshes = fluid_mesh::place_fluid_meshes(scene)?;
+        check_sizes(scene, &res, duration, &placed, &fluid_meshes)
     }
 
     /// Whether the run has lost all its fluid: no particle left, some removed for leaving the
@@ -197,29 +213,60 @@ fn make_params(scene: &Scene, res: &Resolution, sound_speed: f64, wall_gap: f64)
     }
 }
 
-/// Lattice sites of the fluid blocks and where they went.
+/// Lattice sites of the fluid blocks and meshes and where they went.
 struct Drops {
-    /// Sites of all blocks' lattices.
+    /// Sites of all blocks' lattices and of all meshes' insides.
     sites: usize,
     /// Sites dropped by each wall (the first that blocks a site counts it).
     by_wall: Vec<usize>,
 }
 
-/// The fluid blocks' lattices (centres at min + r + 2r i), less the sites a wall blocks
-/// ([`Wall::blocks_start`]); returns the particles and how many sites each wall dropped.
-fn fill_blocks(
-    scene: &Scene,
-    walls: &[Wall],
+/// The start fluid while it is filled: each lattice site is cut against the walls, once, the
+/// same way for blocks and meshes.
+struct StartFluid<'a> {
+    walls: &'a [Wall],
+    /// The walls' start gap (half of `wall_gap`, see [`Wall::blocks_start`]).
     gap: f32,
-    res: &Resolution,
-) -> Result<(Particles, Drops)> {
+    rho0: f32,
+    particles: Particles,
+    drops: Drops,
+}
+
+impl<'a> StartFluid<'a> {
+    fn new(walls: &'a [Wall], gap: f32, rho0: f32) -> Self {
+        StartFluid {
+            walls,
+            gap,
+            rho0,
+            particles: Particles::default(),
+            drops: Drops {
+                sites: 0,
+                by_wall: vec![0; walls.len()],
+            },
+        }
+    }
+
+    /// Adds a particle at site `p` with velocity `v` unless a wall blocks the site
+    /// ([`Wall::blocks_start`]); returns that wall's index, which is counted as its drop.
+    fn add(&mut self, p: DVec3, v: DVec3) -> Option<usize> {
+        let p = p.as_vec3a();
+        self.drops.sites += 1;
+        match self.walls.iter().position(|w| w.blocks_start(p, self.gap)) {
+            Some(j) => {
+                self.drops.by_wall[j] += 1;
+                Some(j)
+            }
+            None => {
+                self.particles.push(p, v.as_vec3a(), self.rho0);
+                None
+            }
+        }
+    }
+}
+
+/// The fluid blocks' lattices (centres at min + r + 2r i) into `fluid`.
+fn fill_blocks(scene: &Scene, res: &Resolution, fluid: &mut StartFluid) -> Result<()> {
     let (r, spacing) = (res.radius, res.spacing);
-    let rho0 = scene.fluid.density as f32;
-    let mut particles = Particles::default();
-    let mut drops = Drops {
-        sites: 0,
-        by_wall: vec![0; walls.len()],
-    };
     for b in &scene.fluid_block {
         let (lo, hi) = (v3(b.min), v3(b.max));
         let n = ((hi - lo) / spacing + 1e-6).floor().as_uvec3();
@@ -235,18 +282,12 @@ fn fill_blocks(
                 for i in 0..n.x {
                     let p =
                         lo + DVec3::splat(r) + DVec3::new(i as f64, j as f64, k as f64) * spacing;
-                    let p = p.as_vec3a();
-                    drops.sites += 1;
-                    if let Some(j) = walls.iter().position(|w| w.blocks_start(p, gap)) {
-                        drops.by_wall[j] += 1;
-                        continue;
-                    }
-                    particles.push(p, v3(b.velocity).as_vec3a(), rho0);
+                    fluid.add(p, v3(b.velocity));
                 }
             }
         }
     }
-    Ok((particles, drops))
+    Ok(())
 }
 
 /// `wall[i] (label)`, or the label alone where it already starts with `wall[i]` (box walls).
@@ -303,7 +344,7 @@ fn check_fluid_left(
         why.push(format!("{outside} lie outside {domain}"));
     }
     let message = format!(
-        "of the {} lattice sites of the fluid blocks, none is left: {} (a wall drops a site \
+        "of the {} lattice sites of the fluid blocks and meshes, none is left: {} (a wall drops a site \
          inside its material or within its start gap, half of simulation.wall_gap = {wall_gap} m, \
          2.3 r for boundary = \"particles\"); move the blocks into the fluid's side of the walls \
          and the domain",
@@ -327,11 +368,17 @@ fn check_sizes(
     res: &Resolution,
     duration: f64,
     placed: &[walls::PlacedWall],
+    fluid_meshes: &[PlacedFluidMesh],
 ) -> Result<()> {
     let sizes = wall_sizes(scene, placed);
-    size::SizeEstimate::new(scene, res, duration, &sizes)
+    size::SizeEstimate::new(scene, res, duration, &sizes, &mesh_refs(fluid_meshes))
         .check(scene, &sizes, size::available_memory())
         .map_err(|e| anyhow!(e))
+}
+
+/// The placed fluid meshes' geometry, as the size estimate takes it.
+fn mesh_refs(fluid_meshes: &[PlacedFluidMesh]) -> Vec<&crate::wall::TriMesh> {
+    fluid_meshes.iter().map(|m| &m.mesh).collect()
 }
 
 /// What the size estimate needs of each placed wall.
@@ -350,8 +397,8 @@ fn wall_sizes<'a>(scene: &Scene, placed: &'a [walls::PlacedWall]) -> Vec<size::W
         .collect()
 }
 
-/// Bounds of everything in the scene: walls over their motion, fluid blocks, emitters.
-fn scene_bounds(scene: &Scene, walls: &[Wall]) -> (DVec3, DVec3) {
+/// Bounds of everything in the scene: walls over their motion, fluid blocks and meshes, emitters.
+fn scene_bounds(scene: &Scene, walls: &[Wall], fluid_meshes: &[PlacedFluidMesh]) -> (DVec3, DVec3) {
     let mut lo = DVec3::splat(f64::MAX);
     let mut hi = DVec3::splat(f64::MIN);
     for w in walls {
@@ -363,6 +410,11 @@ fn scene_bounds(scene: &Scene, walls: &[Wall]) -> (DVec3, DVec3) {
         lo = lo.min(v3(b.min));
         hi = hi.max(v3(b.max));
     }
+    for m in fluid_meshes {
+        let (a, b) = m.mesh.bounds();
+        lo = lo.min(a);
+        hi = hi.max(b);
+    }
     for e in &scene.emitter {
         lo = lo.min(v3(e.position) - e.radius);
         hi = hi.max(v3(e.position) + e.radius);
@@ -371,8 +423,15 @@ fn scene_bounds(scene: &Scene, walls: &[Wall]) -> (DVec3, DVec3) {
 }
 
 /// docs/method.md (M11): 10x the fastest speed expected: free fall over the scene's height
-/// along gravity, initial block velocities, jet speeds and wall speeds (density errors ~1 %).
-fn auto_sound_speed(scene: &Scene, walls: &[Wall], (lo, hi): (DVec3, DVec3), h: f64) -> f64 {
+/// along gravity, initial block and mesh velocities, jet speeds and wall speeds (density
+/// errors ~1 %).
+fn auto_sound_speed(
+    scene: &Scene,
+    walls: &[Wall],
+    fluid_meshes: &[PlacedFluidMesh],
+    (lo, hi): (DVec3, DVec3),
+    h: f64,
+) -> f64 {
     let gravity = v3(scene.simulation.gravity);
     let g = gravity.length();
     let down = if g > 0.0 { gravity / g } else { DVec3::NEG_Z };
@@ -380,6 +439,11 @@ fn auto_sound_speed(scene: &Scene, walls: &[Wall], (lo, hi): (DVec3, DVec3), h: 
         .fluid_block
         .iter()
         .flat_map(|b| box_corners(v3(b.min), v3(b.max)))
+        .chain(
+            fluid_meshes
+                .iter()
+                .flat_map(|m| m.mesh.vertices.iter().copied()),
+        )
         .chain(scene.emitter.iter().map(|e| v3(e.position)))
         .map(|p| -p.dot(down))
         .fold(f64::MIN, f64::max);
@@ -391,6 +455,7 @@ fn auto_sound_speed(scene: &Scene, walls: &[Wall], (lo, hi): (DVec3, DVec3), h: 
         .fluid_block
         .iter()
         .map(|b| v3(b.velocity).length())
+        .chain(fluid_meshes.iter().map(|m| m.velocity.length()))
         .fold(0.0, f64::max);
     let v_jet = scene.emitter.iter().map(|e| e.speed).fold(0.0, f64::max);
     let v_wall = walls

@@ -41,6 +41,8 @@ pub struct WallSize<'a> {
 pub struct SizeEstimate {
     /// Lattice sites of each fluid block (before walls drop any).
     pub block_particles: Vec<f64>,
+    /// Lattice sites inside each fluid mesh: its enclosed volume / (2r)^3.
+    pub mesh_particles: Vec<f64>,
     /// Particles each emitter emits over the run.
     pub emitter_particles: Vec<f64>,
     /// Voxels of each wall (upper bound-ish: `3 A / a^2` plus the cells along the edges, at
@@ -56,8 +58,15 @@ pub struct SizeEstimate {
 }
 
 impl SizeEstimate {
-    /// The estimate of `scene` over `duration` with its walls `walls` placed.
-    pub fn new(scene: &Scene, res: &Resolution, duration: f64, walls: &[WallSize]) -> SizeEstimate {
+    /// The estimate of `scene` over `duration` with its walls `walls` and its fluid meshes
+    /// `fluid_meshes` placed.
+    pub fn new(
+        scene: &Scene,
+        res: &Resolution,
+        duration: f64,
+        walls: &[WallSize],
+        fluid_meshes: &[&TriMesh],
+    ) -> SizeEstimate {
         let s = res.spacing;
         let block_particles = scene
             .fluid_block
@@ -67,6 +76,11 @@ impl SizeEstimate {
                 let n = (DVec3::from_array(b.max) - DVec3::from_array(b.min)) / s + 1e-6;
                 n.x.floor() * n.y.floor() * n.z.floor()
             })
+            .collect();
+        // a lattice of spacing s holds one site per s^3 of a body larger than s
+        let mesh_particles = fluid_meshes
+            .iter()
+            .map(|m| m.signed_volume().abs() / s.powi(3))
             .collect();
         let emitter_particles = scene
             .emitter
@@ -98,6 +112,7 @@ impl SizeEstimate {
         let frames = (duration * scene.simulation.frame_rate).floor() + 1.0;
         let mut est = SizeEstimate {
             block_particles,
+            mesh_particles,
             emitter_particles,
             wall_voxels,
             wall_bytes,
@@ -110,7 +125,12 @@ impl SizeEstimate {
 
     /// All fluid particles: the lattice and what the emitters add.
     pub fn particles(&self) -> f64 {
-        self.block_particles.iter().sum::<f64>() + self.emitter_particles.iter().sum::<f64>()
+        self.lattice_particles() + self.emitter_particles.iter().sum::<f64>()
+    }
+
+    /// The start lattice's particles: the blocks' and the meshes'.
+    fn lattice_particles(&self) -> f64 {
+        self.block_particles.iter().sum::<f64>() + self.mesh_particles.iter().sum::<f64>()
     }
 
     /// Checks the estimate against the limits and against `available` bytes of memory (None:
@@ -200,12 +220,18 @@ impl SizeEstimate {
             .iter()
             .enumerate()
             .map(|(i, &n)| (n, format!("fluid_block[{i}]")));
+        let meshes = self
+            .mesh_particles
+            .iter()
+            .enumerate()
+            .map(|(i, &n)| (n, format!("fluid_mesh[{i}]")));
         let jets = self
             .emitter_particles
             .iter()
             .enumerate()
             .map(|(i, &n)| (n, format!("emitter[{i}]")));
         blocks
+            .chain(meshes)
             .chain(jets)
             .fold(None, |best: Option<(f64, String)>, (n, name)| match best {
                 Some((b, _)) if !above(n, b) => best,
@@ -216,7 +242,7 @@ impl SizeEstimate {
 
     fn emitter_hint(&self) -> &'static str {
         let jets: f64 = self.emitter_particles.iter().sum();
-        if jets > self.block_particles.iter().sum::<f64>() {
+        if jets > self.lattice_particles() {
             " or shorten the emitters (end, radius, speed)"
         } else {
             ""
