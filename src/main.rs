@@ -16,7 +16,7 @@ use polywall::experiment::{run_experiment, Experiment};
 use polywall::output::run_record::RunStatus;
 use polywall::output::run_surfaces::{surface_run, SurfaceSelection};
 use polywall::output::up_axis::UpAxis;
-use polywall::render::{render_run, FrameSelection, View};
+use polywall::render::{render_run_as, FluidStyle, FrameSelection, View};
 use polywall::run::{run, RunOptions};
 use polywall::scene::Scene;
 use polywall::world::Simulation;
@@ -97,6 +97,10 @@ enum Command {
         /// Where the PNGs go (default: RUN_DIR/render).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Draw the fluid's surface (reconstructed from each frame's particles as `polywall
+        /// surface` does) instead of the particles: <view>_surface_NNNNN.png.
+        #[arg(long)]
+        surface: bool,
     },
     /// Reconstruct the fluid's surface from a run's PLY frames (splashsurf), with the velocity
     /// on its vertices: DIR/surface_NNNNN.{vtu,obj,ply} and DIR/surface.pvd.
@@ -169,6 +173,7 @@ fn real_main() -> Result<ExitCode> {
             all,
             view,
             out,
+            surface,
         } => {
             let selection = match (frame, all) {
                 (Some(n), _) => FrameSelection::One(n),
@@ -176,7 +181,12 @@ fn real_main() -> Result<ExitCode> {
                 (None, false) => FrameSelection::Last,
             };
             let out = out.unwrap_or_else(|| run_dir.join("render"));
-            let written = render_run(&run_dir, selection, view, &out)?;
+            let style = if surface {
+                FluidStyle::Surface
+            } else {
+                FluidStyle::Particles
+            };
+            let written = render_run_as(&run_dir, selection, view, style, &out)?;
             println!("{} image(s) in {}", written.len(), out.display());
             Ok(ExitCode::SUCCESS)
         }

@@ -1,11 +1,12 @@
 //! `render` bookkeeping on a run directory made by hand: frames are ordered by the number in
 //! their names (frame_100000 comes after frame_99999), PNGs are named by frame number, wall
-//! poses are looked up by frame number, and a truncated frame is skipped with a warning.
+//! poses are looked up by frame number, and a truncated frame is skipped with a warning; and
+//! `--surface` draws the fluid as a closed, filled surface where the particles are.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use polywall::render::{render_run, FrameSelection, View};
+use polywall::render::{render_run, render_run_as, FluidStyle, FrameSelection, View};
 
 fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("polywall_render_{name}_{}", std::process::id()));
@@ -15,10 +16,22 @@ fn temp_dir(name: &str) -> PathBuf {
     d
 }
 
-/// A frame file as `polywall run` writes it: binary little-endian PLY, float32
-/// x y z vx vy vz rho p and uint32 id; a 4 x 4 lattice of spacing 0.1 moving at `speed` in x.
+/// A 4 x 4 lattice of spacing 0.1 in the plane z = 0, particle i moving at (1 + i) `speed` in x.
 fn frame_bytes(time: f64, speed: f32) -> Vec<u8> {
-    let n = 16;
+    let particles: Vec<([f32; 3], f32)> = (0..16)
+        .map(|i| {
+            let (x, y) = (0.1 * (i % 4) as f32, 0.1 * (i / 4) as f32);
+            ([x, y, 0.0], speed * (1 + i) as f32)
+        })
+        .collect();
+    particle_frame_bytes(time, &particles)
+}
+
+/// A frame file as `polywall run` writes it: binary little-endian PLY, float32
+/// x y z vx vy vz rho p and uint32 id; particles at the given positions moving in x at the
+/// given speeds.
+fn particle_frame_bytes(time: f64, particles: &[([f32; 3], f32)]) -> Vec<u8> {
+    let n = particles.len();
     let mut b = format!(
         "ply\nformat binary_little_endian 1.0\ncomment polywall time {time}\nelement vertex {n}\n"
     );
@@ -27,9 +40,8 @@ fn frame_bytes(time: f64, speed: f32) -> Vec<u8> {
     }
     b += "property uint id\nend_header\n";
     let mut bytes = b.into_bytes();
-    for i in 0..n {
-        let (x, y) = (0.1 * (i % 4) as f32, 0.1 * (i / 4) as f32);
-        for f in [x, y, 0.0, speed * (1 + i) as f32, 0.0, 0.0, 1000.0, 0.0] {
+    for (i, &([x, y, z], vx)) in particles.iter().enumerate() {
+        for f in [x, y, z, vx, 0.0, 0.0, 1000.0, 0.0] {
             bytes.extend(f.to_le_bytes());
         }
         bytes.extend((i as u32).to_le_bytes());
@@ -37,18 +49,26 @@ fn frame_bytes(time: f64, speed: f32) -> Vec<u8> {
     bytes
 }
 
-/// A small box wall, and walls.json with one pose per frame number: `shifts[k]` is the x
-/// translation of the wall at frame `frames[k]`.
+/// A small solid box wall, and walls.json with one pose per frame number: `shifts[k]` is the
+/// x translation of the wall at frame `frames[k]`.
 fn write_walls(dir: &Path, frames: &[usize], shifts: &[f64]) {
+    let small = ([0.05, 0.05, -0.05], [0.15, 0.15, 0.05]);
+    write_box_wall(dir, small, "solid", frames, shifts);
+}
+
+/// The box wall `lo`..`hi` of `kind` as walls/0_block.obj, and walls.json posing it at each
+/// of `frames` shifted by `shifts` in x.
+fn write_box_wall(
+    dir: &Path,
+    (lo, hi): ([f64; 3], [f64; 3]),
+    kind: &str,
+    frames: &[usize],
+    shifts: &[f64],
+) {
     let mut obj = String::new();
     for i in 0..8 {
-        let c = |bit: usize, lo: f64, hi: f64| if i & bit == 0 { lo } else { hi };
-        obj += &format!(
-            "v {} {} {}\n",
-            c(1, 0.05, 0.15),
-            c(2, 0.05, 0.15),
-            c(4, -0.05, 0.05)
-        );
+        let c = |k: usize| if i & (1 << k) == 0 { lo[k] } else { hi[k] };
+        obj += &format!("v {} {} {}\n", c(0), c(1), c(2));
     }
     for [a, b, c, d] in [
         [0, 4, 6, 2],
@@ -73,7 +93,7 @@ fn write_walls(dir: &Path, frames: &[usize], shifts: &[f64]) {
         })
         .collect();
     let walls = serde_json::json!({
-        "walls": [{"label": "block", "mesh": "walls/0_block.obj", "kind": "solid",
+        "walls": [{"label": "block", "mesh": "walls/0_block.obj", "kind": kind,
                    "boundary": "reconstructed", "moving": true}],
         "frames": records,
     });
@@ -168,4 +188,124 @@ fn a_truncated_frame_is_skipped_with_a_warning() {
         .collect();
     written.sort();
     assert_eq!(written, ["top_100000.png", "top_99999.png"]);
+}
+
+/// Whether an RGBA pixel is in the fluid's colours: the speed scale's colours are saturated
+/// (viridis at rest, even lit or shaded, is purple), the background, the walls' translucent
+/// grey and the ink are not.
+fn fluid_coloured(px: &[u8]) -> bool {
+    let (lo, hi) = (px[0].min(px[1]).min(px[2]), px[0].max(px[1]).max(px[2]));
+    hi - lo >= 20
+}
+
+/// The fluid-coloured pixels of a PNG left of the colour bar, as (width, height, mask).
+fn fluid_mask(path: &Path) -> (usize, usize, Vec<bool>) {
+    let image = tiny_skia::Pixmap::load_png(path).unwrap();
+    let (w, h) = (image.width() as usize, image.height() as usize);
+    let bar = w - 130;
+    let mask = image
+        .data()
+        .chunks_exact(4)
+        .enumerate()
+        .map(|(i, px)| i % w < bar && fluid_coloured(px))
+        .collect();
+    (w, h, mask)
+}
+
+/// Bounding box (x0, y0, x1, y1) of the set pixels.
+fn mask_bounds((w, _, mask): &(usize, usize, Vec<bool>)) -> [usize; 4] {
+    let set = mask.iter().enumerate().filter(|(_, &m)| m).map(|(i, _)| i);
+    set.fold([usize::MAX, usize::MAX, 0, 0], |b, i| {
+        let (x, y) = (i % w, i / w);
+        [b[0].min(x), b[1].min(y), b[2].max(x), b[3].max(y)]
+    })
+}
+
+/// Fraction of the set pixels in the rectangle [x0, x1] x [y0, y1].
+fn coverage((w, _, mask): &(usize, usize, Vec<bool>), [x0, y0, x1, y1]: [usize; 4]) -> f64 {
+    let set = (y0..=y1)
+        .flat_map(|y| (x0..=x1).map(move |x| y * w + x))
+        .filter(|&i| mask[i])
+        .count();
+    set as f64 / ((x1 - x0 + 1) * (y1 - y0 + 1)) as f64
+}
+
+/// A 12 x 12 x 12 block at rest (r = 0.01) in a container tank: the particle picture, with
+/// gaps between its disks, fixes where the fluid is; the surface picture fills that place,
+/// holes and all closed, and stays within a particle radius of it.
+#[test]
+fn the_surface_render_fills_the_fluid_where_the_particle_render_has_gaps() {
+    let dir = temp_dir("surface");
+    let (r, spacing) = (0.01f32, 0.02f32);
+    let block: Vec<([f32; 3], f32)> = (0..12 * 12 * 12)
+        .map(|i| {
+            let at = |k: usize| 0.06 + r + spacing * k as f32;
+            ([at(i % 12), at(i / 12 % 12), at(i / 144)], 0.0)
+        })
+        .collect();
+    std::fs::write(
+        dir.join("frames/frame_00000.ply"),
+        particle_frame_bytes(0.0, &block),
+    )
+    .unwrap();
+    let tank = ([0.0, 0.0, 0.0], [0.4, 0.4, 0.4]);
+    write_box_wall(&dir, tank, "container", &[0], &[0.0]);
+    std::fs::write(
+        dir.join("summary.json"),
+        r#"{"particle_radius": 0.01, "rest_density": 1000.0}"#,
+    )
+    .unwrap();
+    let draw = |style| {
+        let out = dir.join("render");
+        render_run_as(&dir, FrameSelection::Last, View::Side, style, &out).unwrap()
+    };
+    let (particles, surface) = (draw(FluidStyle::Particles), draw(FluidStyle::Surface));
+    assert_eq!(file_name(&surface[0]), "side_surface_00000.png");
+    assert_ne!(pixels(&particles[0]), pixels(&surface[0]));
+
+    let (disks, skin) = (fluid_mask(&particles[0]), fluid_mask(&surface[0]));
+    let b = mask_bounds(&disks);
+    // the block spans 12 spacings + 2r = 26 r, so a particle radius is 1/26 of it in pixels
+    let px_r = (b[2] - b[0]) as f64 / 26.0;
+    let inset = (2.0 * px_r) as usize;
+    let inner = [b[0] + inset, b[1] + inset, b[2] - inset, b[3] - inset];
+    let (filled, gappy) = (coverage(&skin, inner), coverage(&disks, inner));
+    let s = mask_bounds(&skin);
+    println!(
+        "particles' fluid box {b:?} (r = {px_r:.1} px), surface's {s:?}; inside, fluid-coloured: \
+         surface {filled:.4}, particles {gappy:.4}"
+    );
+    assert!(filled > 0.99, "the surface leaves holes: {filled}");
+    assert!(
+        gappy < 0.95,
+        "the particle picture has no gaps to compare with: {gappy}"
+    );
+    // the surface lies about 0.15 r outside the disks' rims (tests/readers.rs' iso 0.6)
+    let slack = (0.5 * px_r).ceil() as usize + 1;
+    for k in 0..2 {
+        assert!(
+            s[k] + slack >= b[k] && s[k] <= b[k] + slack,
+            "{s:?} vs {b:?}"
+        );
+        assert!(
+            s[k + 2] <= b[k + 2] + slack && s[k + 2] + slack >= b[k + 2],
+            "{s:?} vs {b:?}"
+        );
+    }
+
+    let out = Command::new(env!("CARGO_BIN_EXE_polywall"))
+        .args(["render", "--surface", "--view", "side", "--out"])
+        .arg(dir.join("cli"))
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        pixels(&dir.join("cli/side_surface_00000.png")),
+        pixels(&surface[0])
+    );
 }

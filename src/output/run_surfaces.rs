@@ -34,27 +34,7 @@ pub fn surface_run(
     out_dir: &Path,
     up: UpAxis,
 ) -> Result<Vec<SurfaceWritten>> {
-    let summary_path = run_dir.join("summary.json");
-    let text = std::fs::read_to_string(&summary_path).with_context(|| {
-        format!(
-            "cannot read {} (the run's particle radius)",
-            summary_path.display()
-        )
-    })?;
-    let summary: serde_json::Value = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not JSON", summary_path.display()))?;
-    let number = |key: &str| {
-        summary[key].as_f64().with_context(|| {
-            format!(
-                "{}: no {key} (written by polywall 0.2 and later)",
-                summary_path.display()
-            )
-        })
-    };
-    let params = SurfaceParams::for_particles(
-        number("particle_radius")? as f32,
-        number("rest_density")? as f32,
-    );
+    let params = run_surface_params(run_dir)?;
     let frames = numbered_frames(&run_dir.join("frames"))?;
     let chosen: Vec<&(usize, PathBuf)> = match selection {
         SurfaceSelection { frame: Some(n), .. } => frames.iter().filter(|f| f.0 == *n).collect(),
@@ -86,4 +66,30 @@ pub fn surface_run(
         });
     }
     Ok(written)
+}
+
+/// The surface parameters of the run in `run_dir`, from the particle radius and rest density
+/// its `summary.json` records (`polywall surface` and `polywall render --surface` share them).
+pub fn run_surface_params(run_dir: &Path) -> Result<SurfaceParams> {
+    let summary_path = run_dir.join("summary.json");
+    let text = std::fs::read_to_string(&summary_path).with_context(|| {
+        format!(
+            "cannot read {} (the run's particle radius)",
+            summary_path.display()
+        )
+    })?;
+    let summary: serde_json::Value = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not JSON", summary_path.display()))?;
+    let number = |key: &str| {
+        summary[key].as_f64().with_context(|| {
+            format!(
+                "{}: no {key} (written by polywall 0.2 and later)",
+                summary_path.display()
+            )
+        })
+    };
+    Ok(SurfaceParams::for_particles(
+        number("particle_radius")? as f32,
+        number("rest_density")? as f32,
+    ))
 }

@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 use tiny_skia::{
-    Color, FillRule, GradientStop, Paint, PathBuilder, Pixmap, Point, RadialGradient, Rect,
+    Color, FillRule, GradientStop, Paint, Path, PathBuilder, Pixmap, Point, RadialGradient, Rect,
     SpreadMode, Transform,
 };
 
@@ -73,6 +73,17 @@ impl Camera {
     pub(super) fn depth(&self, p: DVec3) -> f64 {
         p.dot(self.dir)
     }
+}
+
+/// The closed outline of a triangle whose corners are projected to `(x, y)` pixels; None when
+/// it has no area.
+pub(super) fn triangle_path(corners: [(f32, f32); 3]) -> Option<Path> {
+    let mut pb = PathBuilder::new();
+    pb.move_to(corners[0].0, corners[0].1);
+    pb.line_to(corners[1].0, corners[1].1);
+    pb.line_to(corners[2].0, corners[2].1);
+    pb.close();
+    pb.finish()
 }
 
 pub(super) fn solid(color: Color) -> Paint<'static> {

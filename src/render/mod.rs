@@ -1,13 +1,16 @@
-//! PNG pictures of a run (`polywall render`): particles as shaded disks coloured by speed, with a
-//! colour bar, the walls' meshes (filled, with their creases), the simulated time in a corner.
+//! PNG pictures of a run (`polywall render`): particles as shaded disks coloured by speed (or,
+//! with `--surface`, the fluid's reconstructed surface, [`surface`]), with a colour bar, the
+//! walls' meshes (filled, with their creases), the simulated time in a corner.
 //!
 //! Orthographic camera, fixed for the whole run from the bounds of the walls and of frame 0's
 //! particles. Walls come from the run directory: `walls/<i>_<label>.obj` (world space at t = 0)
-//! and `walls.json` (each wall's rigid pose per frame). Particles and wall triangles are drawn
-//! together from far to near (painter's algorithm). Rasterizing is tiny-skia's.
+//! and `walls.json` (each wall's rigid pose per frame). Particles (or surface triangles) and wall
+//! triangles are drawn together from far to near (painter's algorithm). Rasterizing is
+//! tiny-skia's.
 
 mod canvas;
 pub mod plot;
+mod surface;
 pub mod text;
 
 use std::path::{Path, PathBuf};
@@ -17,10 +20,13 @@ use glam::{DQuat, DVec3};
 use tiny_skia::{Color, FillRule, Paint, PathBuilder, Pixmap, Stroke, Transform};
 
 use crate::output::frames::{frame_number, read_frame, Frame, FrameParticle};
+use crate::output::run_surfaces::run_surface_params;
+use crate::output::surface::SurfaceParams;
 use crate::output::walls::WallsJson;
 use crate::wall::topology::Topology;
 use crate::wall::TriMesh;
-use canvas::{draw_colour_bar, draw_disk, solid, speed_colour, Camera, MARGIN};
+use canvas::{draw_colour_bar, draw_disk, solid, speed_colour, triangle_path, Camera, MARGIN};
+use surface::SurfaceImage;
 use text::draw_text;
 
 /// Viewing direction.
@@ -55,6 +61,16 @@ impl View {
     }
 }
 
+/// How the fluid is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FluidStyle {
+    /// Each particle as a shaded disk.
+    Particles,
+    /// The surface reconstructed from the frame's particles (with the parameters of
+    /// `polywall surface`), as shaded triangles.
+    Surface,
+}
+
 /// A run directory opened for rendering: frame files, wall meshes and poses, fixed camera.
 pub struct RunImages {
     /// The readable frames as (frame number, file), by increasing number.
@@ -68,6 +84,8 @@ pub struct RunImages {
     bounds: (DVec3, DVec3),
     /// Upper end of the colour scale (m/s), the same for every frame of the run.
     max_speed: f32,
+    /// The surface's reconstruction parameters where the fluid is drawn as its surface.
+    surface: Option<SurfaceParams>,
 }
 
 impl RunImages {
@@ -75,7 +93,8 @@ impl RunImages {
     /// (not by name: frame_100000 follows frame_99999). A frame file that cannot be read (a
     /// run stopped while writing it, say) is left out with a warning on stderr, as is a `.ply`
     /// whose name carries no frame number; the run fails only when no frame is readable.
-    pub fn open(run_dir: &Path) -> Result<RunImages> {
+    /// [`FluidStyle::Surface`] needs the run's `summary.json` too (its particle radius).
+    pub fn open(run_dir: &Path, style: FluidStyle) -> Result<RunImages> {
         let frames_dir = run_dir.join("frames");
         let mut frames = list_frames(run_dir, &frames_dir)?;
         let (max_speed, first) = keep_readable_frames(&mut frames);
@@ -83,6 +102,10 @@ impl RunImages {
             bail!("{}: no readable frames", frames_dir.display());
         };
         let (walls, meshes, creases) = load_walls(run_dir)?;
+        let surface = match style {
+            FluidStyle::Particles => None,
+            FluidStyle::Surface => Some(run_surface_params(run_dir)?),
+        };
         Ok(RunImages {
             radius: lattice_radius(&first),
             bounds: scene_bounds(&first, &meshes),
@@ -91,6 +114,7 @@ impl RunImages {
             meshes,
             creases,
             max_speed,
+            surface,
         })
     }
 
@@ -144,13 +168,17 @@ impl RunImages {
             })
     }
 
-    /// The picture of `frame` (number `number`) from `view`: walls and particles far to near,
-    /// then the label and the colour bar on top.
+    /// The picture of `frame` (number `number`) from `view`: walls and the fluid (particles or
+    /// surface triangles) far to near, then the label and the colour bar on top.
     fn draw(&self, frame: &Frame, number: usize, view: View) -> Result<Pixmap> {
         let camera = Camera::fit(self.bounds, view);
         let mut pixmap = Pixmap::new(camera.width, camera.height).context("image too large")?;
         pixmap.fill(Color::from_rgba8(250, 250, 252, 255));
-        let (items, placed) = self.depth_sorted(frame, number, &camera);
+        let surface = match &self.surface {
+            Some(params) => Some(SurfaceImage::of_frame(frame, params)?),
+            None => None,
+        };
+        let (items, placed) = self.depth_sorted(frame, surface.as_ref(), number, &camera);
         let px_radius = (self.radius * camera.scale).max(1.0) as f32;
         let edge_paint = solid(Color::from_rgba8(70, 70, 80, 200));
         let edge = Stroke {
@@ -165,25 +193,42 @@ impl RunImages {
                 Item::Triangle(w, t) => {
                     placed[w].draw_triangle(&mut pixmap, &camera, t, &edge_paint, &edge)
                 }
+                Item::Surface(t) => {
+                    if let Some(s) = &surface {
+                        s.draw_triangle(&mut pixmap, &camera, t, self.max_speed);
+                    }
+                }
             }
         }
         self.draw_legend(&mut pixmap, frame, view);
         Ok(pixmap)
     }
 
-    /// One depth-sorted list (far to near) of the frame's particles and of the wall triangles
-    /// the camera sees, with each wall placed at its pose for frame `number`.
+    /// One depth-sorted list (far to near) of the frame's particles (or, given its surface,
+    /// of the surface triangles facing the camera) and of the wall triangles the camera sees,
+    /// with each wall placed at its pose for frame `number`.
     fn depth_sorted(
         &self,
         frame: &Frame,
+        surface: Option<&SurfaceImage>,
         number: usize,
         camera: &Camera,
     ) -> (Vec<(f64, Item)>, Vec<PlacedWall<'_>>) {
-        let mut items: Vec<(f64, Item)> = Vec::new();
-        for (i, p) in frame.particles.iter().enumerate() {
-            let x = DVec3::from_array(p.pos.map(f64::from));
-            items.push((camera.depth(x), Item::Particle(i)));
-        }
+        let mut items: Vec<(f64, Item)> = match surface {
+            Some(s) => s
+                .visible(camera)
+                .map(|(depth, t)| (depth, Item::Surface(t)))
+                .collect(),
+            None => frame
+                .particles
+                .iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    let x = DVec3::from_array(p.pos.map(f64::from));
+                    (camera.depth(x), Item::Particle(i))
+                })
+                .collect(),
+        };
         let mut placed = Vec::new();
         for (w, mesh) in self.meshes.iter().enumerate() {
             let (rot, shift) = self.pose(number, w);
@@ -236,11 +281,15 @@ impl RunImages {
     /// The time label in the top left corner and the colour bar on the right.
     fn draw_legend(&self, pixmap: &mut Pixmap, frame: &Frame, view: View) {
         let ink = Color::from_rgba8(20, 20, 30, 255);
+        // the surface picture names what it draws instead of a particle count it does not show
+        let fluid = match self.surface {
+            Some(_) => "surface".to_string(),
+            None => format!("{} particles", frame.particles.len()),
+        };
         let label = format!(
-            "t = {:.3} s  {}  {} particles  walls: {}",
+            "t = {:.3} s  {}  {fluid}  walls: {}",
             frame.time,
             view.name(),
-            frame.particles.len(),
             self.wall_models()
         );
         draw_text(pixmap, MARGIN * 0.5, MARGIN * 0.5, 2.0, &label, ink);
@@ -271,22 +320,13 @@ impl PlacedWall<'_> {
         let n = (c[1] - c[0]).cross(c[2] - c[0]).normalize_or_zero();
         let shade = 0.55 + 0.45 * n.dot(camera.dir).abs();
         let grey = (200.0 * shade) as u8;
-        let mut pb = PathBuilder::new();
-        for (k, &(x, y)) in corners.iter().enumerate() {
-            if k == 0 {
-                pb.move_to(x, y);
-            } else {
-                pb.line_to(x, y);
-            }
-        }
-        pb.close();
         let mut lines = PathBuilder::new();
         for k in (0..3).filter(|&k| self.creases[t][k]) {
             let ((x0, y0), (x1, y1)) = (corners[k], corners[(k + 1) % 3]);
             lines.move_to(x0, y0);
             lines.line_to(x1, y1);
         }
-        if let Some(path) = pb.finish() {
+        if let Some(path) = triangle_path(corners) {
             let fill = solid(Color::from_rgba8(grey, grey, grey.saturating_add(12), 110));
             pixmap.fill_path(&path, &fill, FillRule::Winding, Transform::identity(), None);
         }
@@ -396,6 +436,8 @@ enum Item {
     Particle(usize),
     /// (placed wall, triangle)
     Triangle(usize, usize),
+    /// A triangle of the fluid's surface.
+    Surface(usize),
 }
 
 /// The speed below which a fraction `q` of the frame's particles are.
@@ -448,15 +490,27 @@ pub enum FrameSelection {
 }
 
 /// Renders the selected frames of `run_dir` into `out_dir` as `<view>_NNNNN.png`, NNNNN the
-/// frame number (at least 5 digits); returns the files written. Unreadable frames are skipped
-/// with a warning (see [`RunImages::open`]).
+/// frame number (at least 5 digits), the fluid as particles; returns the files written.
+/// Unreadable frames are skipped with a warning (see [`RunImages::open`]).
 pub fn render_run(
     run_dir: &Path,
     selection: FrameSelection,
     view: View,
     out_dir: &Path,
 ) -> Result<Vec<PathBuf>> {
-    let run = RunImages::open(run_dir)?;
+    render_run_as(run_dir, selection, view, FluidStyle::Particles, out_dir)
+}
+
+/// [`render_run`] with the fluid drawn in `style`; surface pictures are named
+/// `<view>_surface_NNNNN.png`, so that they sit beside the particle pictures.
+pub fn render_run_as(
+    run_dir: &Path,
+    selection: FrameSelection,
+    view: View,
+    style: FluidStyle,
+    out_dir: &Path,
+) -> Result<Vec<PathBuf>> {
+    let run = RunImages::open(run_dir, style)?;
     std::fs::create_dir_all(out_dir)
         .with_context(|| format!("cannot create {}", out_dir.display()))?;
     let numbers = run.frame_numbers();
@@ -468,7 +522,11 @@ pub fn render_run(
     frames
         .into_iter()
         .map(|n| {
-            let path = out_dir.join(format!("{}_{n:05}.png", view.name()));
+            let kind = match style {
+                FluidStyle::Particles => "",
+                FluidStyle::Surface => "_surface",
+            };
+            let path = out_dir.join(format!("{}{kind}_{n:05}.png", view.name()));
             run.render(n, view, &path)?;
             Ok(path)
         })
