@@ -53,32 +53,35 @@ fn particle_frame_bytes(time: f64, particles: &[([f32; 3], f32)]) -> Vec<u8> {
 /// x translation of the wall at frame `frames[k]`.
 fn write_walls(dir: &Path, frames: &[usize], shifts: &[f64]) {
     let small = ([0.05, 0.05, -0.05], [0.15, 0.15, 0.05]);
-    write_box_wall(dir, small, "solid", frames, shifts);
+    write_box_wall(dir, &[small], "solid", frames, shifts);
 }
 
-/// The box wall `lo`..`hi` of `kind` as walls/0_block.obj, and walls.json posing it at each
-/// of `frames` shifted by `shifts` in x.
+/// One wall of `kind` made of the boxes `lo`..`hi` as walls/0_block.obj, and walls.json
+/// posing it at each of `frames` shifted by `shifts` in x.
 fn write_box_wall(
     dir: &Path,
-    (lo, hi): ([f64; 3], [f64; 3]),
+    boxes: &[([f64; 3], [f64; 3])],
     kind: &str,
     frames: &[usize],
     shifts: &[f64],
 ) {
     let mut obj = String::new();
-    for i in 0..8 {
-        let c = |k: usize| if i & (1 << k) == 0 { lo[k] } else { hi[k] };
-        obj += &format!("v {} {} {}\n", c(0), c(1), c(2));
-    }
-    for [a, b, c, d] in [
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-    ] {
-        obj += &format!("f {} {} {} {}\n", a + 1, b + 1, c + 1, d + 1);
+    for (n, (lo, hi)) in boxes.iter().enumerate() {
+        for i in 0..8 {
+            let c = |k: usize| if i & (1 << k) == 0 { lo[k] } else { hi[k] };
+            obj += &format!("v {} {} {}\n", c(0), c(1), c(2));
+        }
+        for [a, b, c, d] in [
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+        ] {
+            let v = |k: usize| 8 * n + k + 1;
+            obj += &format!("f {} {} {} {}\n", v(a), v(b), v(c), v(d));
+        }
     }
     std::fs::write(dir.join("walls/0_block.obj"), obj).unwrap();
     let records: Vec<serde_json::Value> = frames
@@ -230,17 +233,21 @@ fn coverage((w, _, mask): &(usize, usize, Vec<bool>), [x0, y0, x1, y1]: [usize; 
     set as f64 / ((x1 - x0 + 1) * (y1 - y0 + 1)) as f64
 }
 
-/// A 12 x 12 x 12 block at rest (r = 0.01) in a container tank: the particle picture, with
-/// gaps between its disks, fixes where the fluid is; the surface picture fills that place,
-/// holes and all closed, and stays within a particle radius of it.
-#[test]
-fn the_surface_render_fills_the_fluid_where_the_particle_render_has_gaps() {
-    let dir = temp_dir("surface");
+/// A run of one frame: a block of `[nx, ny, nz]` particles at rest (r = 0.01, from `low` + r
+/// on every axis) and one wall of `kind` made of `boxes`.
+fn block_run(
+    name: &str,
+    low: f32,
+    [nx, ny, nz]: [usize; 3],
+    boxes: &[([f64; 3], [f64; 3])],
+    kind: &str,
+) -> PathBuf {
+    let dir = temp_dir(name);
     let (r, spacing) = (0.01f32, 0.02f32);
-    let block: Vec<([f32; 3], f32)> = (0..12 * 12 * 12)
+    let block: Vec<([f32; 3], f32)> = (0..nx * ny * nz)
         .map(|i| {
-            let at = |k: usize| 0.06 + r + spacing * k as f32;
-            ([at(i % 12), at(i / 12 % 12), at(i / 144)], 0.0)
+            let at = |k: usize| low + r + spacing * k as f32;
+            ([at(i % nx), at(i / nx % ny), at(i / (nx * ny))], 0.0)
         })
         .collect();
     std::fs::write(
@@ -248,13 +255,23 @@ fn the_surface_render_fills_the_fluid_where_the_particle_render_has_gaps() {
         particle_frame_bytes(0.0, &block),
     )
     .unwrap();
-    let tank = ([0.0, 0.0, 0.0], [0.4, 0.4, 0.4]);
-    write_box_wall(&dir, tank, "container", &[0], &[0.0]);
+    write_box_wall(&dir, boxes, kind, &[0], &[0.0]);
     std::fs::write(
         dir.join("summary.json"),
         r#"{"particle_radius": 0.01, "rest_density": 1000.0}"#,
     )
     .unwrap();
+    dir
+}
+
+const TANK: ([f64; 3], [f64; 3]) = ([0.0, 0.0, 0.0], [0.4, 0.4, 0.4]);
+
+/// A block at rest in a container tank: the particle picture, with gaps between its disks,
+/// fixes where the fluid is; the surface picture fills that place, holes and all closed, and
+/// stays within a particle radius of it.
+#[test]
+fn the_surface_render_fills_the_fluid_where_the_particle_render_has_gaps() {
+    let dir = block_run("surface", 0.06, [12, 12, 12], &[TANK], "container");
     let draw = |style| {
         let out = dir.join("render");
         render_run_as(&dir, FrameSelection::Last, View::Side, style, &out).unwrap()
@@ -304,8 +321,50 @@ fn the_surface_render_fills_the_fluid_where_the_particle_render_has_gaps() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert_eq!(
-        pixels(&dir.join("cli/side_surface_00000.png")),
-        pixels(&surface[0])
+    // the same picture but for pixels where triangles of equal depth meet: splashsurf's
+    // threads may hand out the triangles in another order
+    let cli = fluid_mask(&dir.join("cli/side_surface_00000.png"));
+    let same = cli.2.iter().zip(&skin.2).filter(|(a, b)| a == b).count();
+    let agree = same as f64 / skin.2.len() as f64;
+    println!("CLI picture's fluid pixels agree on {agree:.5} of the picture");
+    assert!(agree > 0.999, "{agree}");
+}
+
+/// The tank's far faces lie behind the pool inside it: the opaque surface hides them wholly,
+/// so the surface picture in the tank equals, on every fluid pixel, the picture of the same
+/// pool framed alike by two small cubes at the tank's corners, which hide nothing. (Sorted by
+/// their centres, the tank's large far faces would be drawn over the surface's far parts.)
+#[test]
+fn a_container_never_veils_the_fluid_inside_it() {
+    let corners = [
+        ([0.0, 0.0, 0.0], [0.01, 0.01, 0.01]),
+        ([0.39, 0.39, 0.39], [0.4, 0.4, 0.4]),
+    ];
+    // a pool on the floor: the floor's two triangles have their centres half-way back
+    let pool = [18, 18, 3];
+    let tank = block_run("veil_tank", 0.02, pool, &[TANK], "container");
+    let open = block_run("veil_open", 0.02, pool, &corners, "solid");
+    let draw = |dir: &Path| {
+        let out = dir.join("render");
+        let style = FluidStyle::Surface;
+        render_run_as(dir, FrameSelection::Last, View::Iso, style, &out).unwrap()
+    };
+    let (in_tank, in_open) = (draw(&tank), draw(&open));
+    let (a, b) = (pixels(&in_tank[0]), pixels(&in_open[0]));
+    assert_eq!(a.len(), b.len(), "not framed alike");
+    let fluid: Vec<usize> = (0..b.len() / 4)
+        .filter(|&i| fluid_coloured(&b[4 * i..4 * i + 4]))
+        .collect();
+    // a veil of the walls' translucent grey moves a channel by ~80; splashsurf's threads may
+    // move the surface by rounding, and a pixel's shade by a few levels
+    let veiled = fluid
+        .iter()
+        .filter(|&&i| (0..3).any(|c| a[4 * i + c].abs_diff(b[4 * i + c]) > 16))
+        .count();
+    println!(
+        "{veiled} of {} fluid pixels differ in the tank",
+        fluid.len()
     );
+    assert!(fluid.len() > 10_000);
+    assert_eq!(veiled, 0);
 }

@@ -230,6 +230,7 @@ impl RunImages {
                 .collect(),
         };
         let mut placed = Vec::new();
+        let mut backdrop = Vec::new();
         for (w, mesh) in self.meshes.iter().enumerate() {
             let (rot, shift) = self.pose(number, w);
             let vertices: Vec<DVec3> = mesh.vertices.iter().map(|&v| rot * v + shift).collect();
@@ -244,9 +245,14 @@ impl RunImages {
                     "solid" => facing < 0.0,
                     _ => true,
                 };
-                if visible {
-                    let centre = (c[0] + c[1] + c[2]) / 3.0;
-                    items.push((camera.depth(centre), Item::Triangle(placed.len(), t)));
+                let centre = (c[0] + c[1] + c[2]) / 3.0;
+                let item = (camera.depth(centre), Item::Triangle(placed.len(), t));
+                // a container's far faces lie behind all the fluid inside it: drawn first, or a
+                // large face sorted by its centre would veil the fluid's far parts
+                match kind {
+                    "container" if visible => backdrop.push(item),
+                    _ if visible => items.push(item),
+                    _ => {}
                 }
             }
             placed.push(PlacedWall {
@@ -255,8 +261,11 @@ impl RunImages {
                 creases: &self.creases[w],
             });
         }
-        items.sort_by(|a, b| b.0.total_cmp(&a.0));
-        (items, placed)
+        for list in [&mut backdrop, &mut items] {
+            list.sort_by(|a, b| b.0.total_cmp(&a.0));
+        }
+        backdrop.extend(items);
+        (backdrop, placed)
     }
 
     /// A particle as a shaded disk coloured by its speed on the run's scale.
