@@ -6,7 +6,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use glam::DVec3;
 use polywall::render::{render_run, render_run_as, FluidStyle, FrameSelection, View};
+use polywall::wall::TriMesh;
 
 fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("polywall_render_{name}_{}", std::process::id()));
@@ -67,20 +69,13 @@ fn write_box_wall(
 ) {
     let mut obj = String::new();
     for (n, (lo, hi)) in boxes.iter().enumerate() {
-        for i in 0..8 {
-            let c = |k: usize| if i & (1 << k) == 0 { lo[k] } else { hi[k] };
-            obj += &format!("v {} {} {}\n", c(0), c(1), c(2));
+        let cuboid = TriMesh::from_box(DVec3::from_array(*lo), DVec3::from_array(*hi));
+        for v in &cuboid.vertices {
+            obj += &format!("v {} {} {}\n", v.x, v.y, v.z);
         }
-        for [a, b, c, d] in [
-            [0, 4, 6, 2],
-            [1, 3, 7, 5],
-            [0, 1, 5, 4],
-            [2, 6, 7, 3],
-            [0, 2, 3, 1],
-            [4, 5, 7, 6],
-        ] {
-            let v = |k: usize| 8 * n + k + 1;
-            obj += &format!("f {} {} {} {}\n", v(a), v(b), v(c), v(d));
+        for t in &cuboid.triangles {
+            let [a, b, c] = t.map(|k| 8 * n + k as usize + 1);
+            obj += &format!("f {a} {b} {c}\n");
         }
     }
     std::fs::write(dir.join("walls/0_block.obj"), obj).unwrap();

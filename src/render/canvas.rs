@@ -119,13 +119,12 @@ pub(super) fn draw_disk(pixmap: &mut Pixmap, x: f32, y: f32, r: f32, rgb: [f32; 
     if let Some(s) = shader {
         paint.shader = s;
     }
-    pixmap.fill_path(
-        &path,
-        &paint,
-        FillRule::Winding,
-        Transform::identity(),
-        None,
-    );
+    fill(pixmap, &path, &paint);
+}
+
+/// Fills `path` with `paint`, untransformed, unclipped.
+pub(super) fn fill(pixmap: &mut Pixmap, path: &Path, paint: &Paint) {
+    pixmap.fill_path(path, paint, FillRule::Winding, Transform::identity(), None);
 }
 
 /// Viridis-like colour map (five stops of matplotlib's viridis, linearly interpolated), for

@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use glam::{DQuat, DVec3};
-use tiny_skia::{Color, FillRule, Paint, PathBuilder, Pixmap, Stroke, Transform};
+use tiny_skia::{Color, Paint, PathBuilder, Pixmap, Stroke, Transform};
 
 use crate::output::frames::{frame_number, read_frame, Frame, FrameParticle};
 use crate::output::run_surfaces::run_surface_params;
@@ -25,7 +25,9 @@ use crate::output::surface::SurfaceParams;
 use crate::output::walls::WallsJson;
 use crate::wall::topology::Topology;
 use crate::wall::TriMesh;
-use canvas::{draw_colour_bar, draw_disk, solid, speed_colour, triangle_path, Camera, MARGIN};
+use canvas::{
+    draw_colour_bar, draw_disk, fill, solid, speed_colour, triangle_path, Camera, MARGIN,
+};
 use surface::SurfaceImage;
 use text::draw_text;
 
@@ -336,8 +338,8 @@ impl PlacedWall<'_> {
             lines.line_to(x1, y1);
         }
         if let Some(path) = triangle_path(corners) {
-            let fill = solid(Color::from_rgba8(grey, grey, grey.saturating_add(12), 110));
-            pixmap.fill_path(&path, &fill, FillRule::Winding, Transform::identity(), None);
+            let paint = solid(Color::from_rgba8(grey, grey, grey.saturating_add(12), 110));
+            fill(pixmap, &path, &paint);
         }
         if let Some(path) = lines.finish() {
             pixmap.stroke_path(&path, edge_paint, edge, Transform::identity(), None);

@@ -4,9 +4,9 @@
 
 use anyhow::Result;
 use glam::{DVec3, Vec3A};
-use tiny_skia::{Color, FillRule, Pixmap, Transform};
+use tiny_skia::{Color, Pixmap};
 
-use super::canvas::{solid, speed_colour, triangle_path, Camera};
+use super::canvas::{fill, solid, speed_colour, triangle_path, Camera};
 use crate::output::frames::Frame;
 use crate::output::surface::{reconstruct, SurfaceMesh, SurfaceParams};
 
@@ -70,13 +70,7 @@ impl SurfaceImage {
             solid(Color::from_rgba(rgb[0], rgb[1], rgb[2], 1.0).unwrap_or(Color::BLACK));
         // anti-aliased neighbours would let the background show through every shared edge
         paint.anti_alias = false;
-        pixmap.fill_path(
-            &path,
-            &paint,
-            FillRule::Winding,
-            Transform::identity(),
-            None,
-        );
+        fill(pixmap, &path, &paint);
     }
 }
 
