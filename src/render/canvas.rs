@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 use tiny_skia::{
-    Color, FillRule, GradientStop, Paint, PathBuilder, Pixmap, Point, RadialGradient, Rect,
+    Color, FillRule, GradientStop, Paint, Path, PathBuilder, Pixmap, Point, RadialGradient, Rect,
     SpreadMode, Transform,
 };
 
@@ -75,6 +75,17 @@ impl Camera {
     }
 }
 
+/// The closed outline of a triangle whose corners are projected to `(x, y)` pixels; None when
+/// it has no area.
+pub(super) fn triangle_path(corners: [(f32, f32); 3]) -> Option<Path> {
+    let mut pb = PathBuilder::new();
+    pb.move_to(corners[0].0, corners[0].1);
+    pb.line_to(corners[1].0, corners[1].1);
+    pb.line_to(corners[2].0, corners[2].1);
+    pb.close();
+    pb.finish()
+}
+
 pub(super) fn solid(color: Color) -> Paint<'static> {
     let mut paint = Paint::default();
     paint.set_color(color);
@@ -108,13 +119,12 @@ pub(super) fn draw_disk(pixmap: &mut Pixmap, x: f32, y: f32, r: f32, rgb: [f32; 
     if let Some(s) = shader {
         paint.shader = s;
     }
-    pixmap.fill_path(
-        &path,
-        &paint,
-        FillRule::Winding,
-        Transform::identity(),
-        None,
-    );
+    fill(pixmap, &path, &paint);
+}
+
+/// Fills `path` with `paint`, untransformed, unclipped.
+pub(super) fn fill(pixmap: &mut Pixmap, path: &Path, paint: &Paint) {
+    pixmap.fill_path(path, paint, FillRule::Winding, Transform::identity(), None);
 }
 
 /// Viridis-like colour map (five stops of matplotlib's viridis, linearly interpolated), for
