@@ -72,7 +72,7 @@ fn triangles(mesh: &TriMesh) -> impl Iterator<Item = [DVec3; 3]> + '_ {
 
 /// Whether `p` lies in the solid, by the parity of crossings along a fixed oblique ray.
 fn in_solid(p: DVec3, solid: &Solid) -> bool {
-    let d = DVec3::new(0.2718, 0.5772, 0.7071).normalize();
+    let d = DVec3::new(0.2718, 0.5772, 0.6413).normalize();
     let crossings = triangles(solid.mesh)
         .filter(|&t| ray_hit(p, d, t).is_some())
         .count();
