@@ -7,48 +7,28 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{run_counting_inside, simulation};
-use glam::Vec3A;
+use common::{prism, run_counting_inside, simulation};
+use glam::{DVec3, Vec3A};
+use polywall::wall::TriMesh;
 use polywall::world::Simulation;
 
 /// Particle radius of these scenes; h = 4 R.
 const R: f32 = 0.005;
 
-/// Writes an OBJ of `vertices` and `triangles` (0-based) to the test's temporary directory.
-fn write_obj(name: &str, vertices: &[[f32; 3]], triangles: &[[usize; 3]]) -> PathBuf {
+/// Writes `mesh` as an OBJ to the test's temporary directory.
+fn write_obj(name: &str, mesh: &TriMesh) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("polywall-exact-walls-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let mut text = String::new();
-    for v in vertices {
-        text += &format!("v {} {} {}\n", v[0], v[1], v[2]);
+    for v in &mesh.vertices {
+        text += &format!("v {} {} {}\n", v.x, v.y, v.z);
     }
-    for t in triangles {
+    for t in &mesh.triangles {
         text += &format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
     }
     let path = dir.join(name);
     std::fs::write(&path, text).unwrap();
     path
-}
-
-/// A closed prism of the polygon `section` (x, z) from y = 0 to `length` (orientation is the
-/// scene's business: a container is oriented by the loader).
-fn prism(section: &[[f32; 2]], length: f32) -> (Vec<[f32; 3]>, Vec<[usize; 3]>) {
-    let n = section.len();
-    let mut vertices = Vec::new();
-    for y in [0.0, length] {
-        vertices.extend(section.iter().map(|&[x, z]| [x, y, z]));
-    }
-    let mut triangles = Vec::new();
-    for i in 0..n {
-        let j = (i + 1) % n;
-        triangles.push([i, j, n + j]);
-        triangles.push([i, n + j, n + i]);
-    }
-    for i in 1..n - 1 {
-        triangles.push([0, i + 1, i]);
-        triangles.push([n, n + i, n + i + 1]);
-    }
-    (vertices, triangles)
 }
 
 /// Settles `toml` for `seconds`, then bins the particles within h of the walls by how many of
@@ -156,8 +136,11 @@ fn water_at_rest_in_a_60_degree_trough_keeps_its_density_at_the_walls() {
     // the V's apex edge along y at the origin, its sides 30 degrees from the vertical
     let (top, length) = (0.2f32, 0.1f32);
     let half = top * 30f32.to_radians().tan();
-    let (vertices, triangles) = prism(&[[0.0, 0.0], [half, top], [-half, top]], length);
-    let mesh = write_obj("trough.obj", &vertices, &triangles);
+    let (h, l) = (half as f64, length as f64);
+    let mesh = write_obj(
+        "trough.obj",
+        &prism(&[(0.0, 0.0), (h, top as f64), (-h, top as f64)], 0.0, l),
+    );
     let toml = rest_scene(&mesh, [-half, 0.0, 0.0], [half, length, 0.1]);
     let (c, s) = (30f32.to_radians().cos(), 30f32.to_radians().sin());
     let (sim, bins) = settled_errors(&toml, 1.5, |x| {
@@ -178,17 +161,21 @@ fn water_at_rest_in_a_60_degree_trough_keeps_its_density_at_the_walls() {
 #[test]
 fn water_at_rest_in_a_cylinder_tank_keeps_its_density_at_the_walls() {
     // 48 sides of radius 0.05 m, 0.15 m high
-    let (radius, height, sides) = (0.05f32, 0.15f32, 48);
+    let (radius, height, sides) = (0.05f32, 0.15f32, 48u32);
     let mut vertices = Vec::new();
-    for z in [0.0, height] {
+    for z in [0.0, height as f64] {
         for k in 0..sides {
-            let a = std::f32::consts::TAU * k as f32 / sides as f32;
-            vertices.push([radius * a.cos(), radius * a.sin(), z]);
+            let a = std::f64::consts::TAU * k as f64 / sides as f64;
+            vertices.push(DVec3::new(
+                radius as f64 * a.cos(),
+                radius as f64 * a.sin(),
+                z,
+            ));
         }
     }
-    let (bottom_centre, top_centre) = (vertices.len(), vertices.len() + 1);
-    vertices.push([0.0, 0.0, 0.0]);
-    vertices.push([0.0, 0.0, height]);
+    let (bottom_centre, top_centre) = (vertices.len() as u32, vertices.len() as u32 + 1);
+    vertices.push(DVec3::ZERO);
+    vertices.push(DVec3::Z * height as f64);
     let mut triangles = Vec::new();
     for i in 0..sides {
         let j = (i + 1) % sides;
@@ -197,7 +184,13 @@ fn water_at_rest_in_a_cylinder_tank_keeps_its_density_at_the_walls() {
         triangles.push([bottom_centre, j, i]);
         triangles.push([top_centre, sides + i, sides + j]);
     }
-    let mesh = write_obj("cylinder.obj", &vertices, &triangles);
+    let mesh = write_obj(
+        "cylinder.obj",
+        &TriMesh {
+            vertices,
+            triangles,
+        },
+    );
     let toml = rest_scene(&mesh, [-radius, -radius, 0.0], [radius, radius, 0.08]);
     // the side's distance: to the inscribed polygon, within 0.1 % of the radius of the circle
     let (sim, bins) = settled_errors(&toml, 1.5, |x| {

@@ -9,6 +9,8 @@
 //! errors cancel). `cargo test --release --test wall_density -- --nocapture` prints the
 //! error by distance from the feature for `"exact"`, `"smooth"` and `"nearest"`.
 
+mod common;
+
 use std::f64::consts::PI;
 
 use glam::{DVec3, Vec3A};
@@ -383,28 +385,10 @@ fn wedge(deg: f64) -> TriMesh {
     prism(&section, 0.5)
 }
 
-/// A closed prism of the convex polygon `section` in (x, z), y from -half_length to
+/// The closed prism of the convex polygon `section` in (x, z), y from -half_length to
 /// half_length, oriented outward.
 fn prism(section: &[(f64, f64)], half_length: f64) -> TriMesh {
-    let n = section.len() as u32;
-    let mut vertices = Vec::new();
-    for y in [-half_length, half_length] {
-        vertices.extend(section.iter().map(|&(x, z)| DVec3::new(x, y, z)));
-    }
-    let mut triangles = Vec::new();
-    for i in 0..n {
-        let j = (i + 1) % n;
-        triangles.push([i, j, n + j]);
-        triangles.push([i, n + j, n + i]);
-    }
-    for i in 1..n - 1 {
-        triangles.push([0, i + 1, i]);
-        triangles.push([n, n + i, n + i + 1]);
-    }
-    let mut mesh = TriMesh {
-        vertices,
-        triangles,
-    };
+    let mut mesh = common::prism(section, -half_length, half_length);
     orient_from(&mut mesh, centroid(section));
     mesh
 }

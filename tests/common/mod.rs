@@ -137,3 +137,27 @@ pub fn run_reader(py: &Path, args: &[&str]) -> Value {
     );
     serde_json::from_slice(&out.stdout).expect("reader prints JSON")
 }
+
+/// A closed prism of the polygon `section` (x, z) from y = `y0` to `y1`; the caps are fans
+/// from the first corner, so `section` must be convex. Orientation is left to the caller.
+pub fn prism(section: &[(f64, f64)], y0: f64, y1: f64) -> polywall::wall::TriMesh {
+    let n = section.len() as u32;
+    let mut vertices = Vec::new();
+    for y in [y0, y1] {
+        vertices.extend(section.iter().map(|&(x, z)| DVec3::new(x, y, z)));
+    }
+    let mut triangles = Vec::new();
+    for i in 0..n {
+        let j = (i + 1) % n;
+        triangles.push([i, j, n + j]);
+        triangles.push([i, n + j, n + i]);
+    }
+    for i in 1..n - 1 {
+        triangles.push([0, i + 1, i]);
+        triangles.push([n, n + i, n + i + 1]);
+    }
+    polywall::wall::TriMesh {
+        vertices,
+        triangles,
+    }
+}
