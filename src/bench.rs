@@ -54,13 +54,41 @@ pub struct BenchReport {
     /// Peak resident set (VmHWM) of the process, set-up included.
     pub peak_rss_bytes: u64,
     pub peak_rss_bytes_per_particle: f64,
+    /// Peak resident set of the set-up (up to the first step) and of the steps alone, per
+    /// particle; the steps' figure is 0 where the kernel cannot reset the peak.
+    pub setup_peak_bytes_per_particle: f64,
+    pub steps_peak_bytes_per_particle: f64,
     /// Resident set (VmRSS) after the timed steps, per particle.
     pub rss_bytes_per_particle: f64,
+    /// Heap bytes per particle after the steps, by owner; the resident set above holds them
+    /// and what the allocator kept of freed set-up memory.
+    pub bytes_per_particle: MemorySplit,
     pub wall_voxels: usize,
     /// Heap bytes of the walls' discrete boundaries (voxels, planes, lookup tables).
     pub wall_bytes: usize,
+    pub wall_bytes_per_voxel: f64,
     /// /proc/loadavg when the timed steps ended (the machine may be shared).
     pub load_average: String,
+}
+
+/// Heap bytes per fluid particle of what a running simulation holds.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct MemorySplit {
+    /// The particle arrays (position, velocity, acceleration, density, pressure, id).
+    pub particles: f64,
+    /// The neighbour grid's cell tables and sort order.
+    pub neighbour_grid: f64,
+    /// The walls' discrete boundaries.
+    pub walls: f64,
+    /// The step buffers: reorder scratch, guard start positions, the pressure solver's and
+    /// the boundary models' per-particle arrays.
+    pub solver_buffers: f64,
+}
+
+impl MemorySplit {
+    fn total(&self) -> f64 {
+        self.particles + self.neighbour_grid + self.walls + self.solver_buffers
+    }
 }
 
 /// The dam-break scene with `n^3` fluid particles at spacing `FLUID_EDGE / n`.
@@ -92,6 +120,12 @@ fn status_bytes(key: &str) -> u64 {
         .map_or(0, |kb| kb * 1024)
 }
 
+/// Resets the peak resident set to the current one (`echo 5 > /proc/self/clear_refs`);
+/// false where the kernel does not allow it.
+fn reset_peak_rss() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
 /// CPU seconds (user + system) this process has used, from /proc/self/stat (0 where
 /// unavailable). Clock ticks are 1/100 s on Linux.
 fn cpu_seconds() -> f64 {
@@ -115,6 +149,8 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
     let dt = opts.dt.unwrap_or(0.0005 * r / 0.02);
     ensure!(dt.is_finite() && dt > 0.0, "--dt must be a positive number");
     let mut sim = Simulation::from_scene(&dam_break_scene(n, dt)?)?;
+    let setup_peak = status_bytes("VmHWM:");
+    let steps_peak_known = reset_peak_rss();
     for _ in 0..opts.warmup {
         sim.step(f32::MAX);
     }
@@ -132,9 +168,17 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
     let mean = step_seconds.iter().sum::<f64>() / opts.steps as f64;
     step_seconds.sort_by(f64::total_cmp);
     let median = step_seconds[opts.steps / 2];
-    let peak = status_bytes("VmHWM:");
+    let steps_peak = if steps_peak_known {
+        status_bytes("VmHWM:")
+    } else {
+        0
+    };
+    let peak = setup_peak.max(steps_peak).max(status_bytes("VmHWM:"));
     let resident = status_bytes("VmRSS:");
     let walls = &sim.solver.walls;
+    let wall_bytes: usize = walls.iter().map(|w| w.boundary.heap_bytes()).sum();
+    let wall_voxels: usize = walls.iter().map(|w| w.boundary.voxel_count()).sum();
+    let per_particle = |bytes: u64| bytes as f64 / particles.max(1) as f64;
     Ok(BenchReport {
         particles,
         particle_radius: r,
@@ -148,10 +192,19 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
         cpu_seconds_per_step: cpu_per_step,
         seconds_per_step_by_phase: sim.solver.timings.per_step(opts.steps),
         peak_rss_bytes: peak,
-        peak_rss_bytes_per_particle: peak as f64 / particles.max(1) as f64,
-        rss_bytes_per_particle: resident as f64 / particles.max(1) as f64,
-        wall_voxels: walls.iter().map(|w| w.boundary.voxel_count()).sum(),
-        wall_bytes: walls.iter().map(|w| w.boundary.heap_bytes()).sum(),
+        peak_rss_bytes_per_particle: per_particle(peak),
+        setup_peak_bytes_per_particle: per_particle(setup_peak),
+        steps_peak_bytes_per_particle: per_particle(steps_peak),
+        rss_bytes_per_particle: per_particle(resident),
+        bytes_per_particle: MemorySplit {
+            particles: per_particle(sim.solver.particles.heap_bytes() as u64),
+            neighbour_grid: per_particle(sim.solver.grid_bytes() as u64),
+            walls: per_particle(wall_bytes as u64),
+            solver_buffers: per_particle(sim.solver.buffer_bytes() as u64),
+        },
+        wall_voxels,
+        wall_bytes,
+        wall_bytes_per_voxel: wall_bytes as f64 / wall_voxels.max(1) as f64,
         load_average: std::fs::read_to_string("/proc/loadavg")
             .unwrap_or_default()
             .trim()
@@ -189,13 +242,28 @@ impl BenchReport {
             );
         }
         println!(
-            "peak RSS {:.1} MB = {:.0} bytes per particle, {:.0} after the steps (walls: {} voxels, {:.1} MB); load {}",
+            "peak RSS {:.1} MB = {:.0} bytes per particle (set-up {:.0}, steps {:.0}), {:.0} after the steps; load {}",
             self.peak_rss_bytes as f64 / 1e6,
             self.peak_rss_bytes_per_particle,
+            self.setup_peak_bytes_per_particle,
+            self.steps_peak_bytes_per_particle,
             self.rss_bytes_per_particle,
+            self.load_average
+        );
+        let m = &self.bytes_per_particle;
+        println!(
+            "heap bytes per particle after the steps: {:.0} = particles {:.0} + neighbour grid {:.0} + walls {:.0} + solver buffers {:.0}",
+            m.total(),
+            m.particles,
+            m.neighbour_grid,
+            m.walls,
+            m.solver_buffers
+        );
+        println!(
+            "walls: {} voxels, {:.1} MB = {:.0} bytes per voxel",
             self.wall_voxels,
             self.wall_bytes as f64 / 1e6,
-            self.load_average
+            self.wall_bytes_per_voxel
         );
     }
 }

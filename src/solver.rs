@@ -140,9 +140,19 @@ impl Solver {
         self.pressure_solver.as_deref().expect("not inside a step")
     }
 
-    /// Heap bytes of the pressure solver's and the boundary models' per-particle buffers.
+    /// Heap bytes of the neighbour grid.
+    pub fn grid_bytes(&self) -> usize {
+        self.grid.heap_bytes()
+    }
+
+    /// Heap bytes of the per-particle step buffers: the reorder scratch, the guard's start
+    /// positions, the pressure solver's and the boundary models' arrays.
     pub fn buffer_bytes(&self) -> usize {
-        self.solver_ref().heap_bytes()
+        use std::mem::size_of;
+        (self.scratch_v3.capacity() + self.old_pos.capacity()) * size_of::<Vec3A>()
+            + self.scratch_f.capacity() * size_of::<f32>()
+            + self.scratch_u.capacity() * size_of::<u32>()
+            + self.solver_ref().heap_bytes()
             + self
                 .walls
                 .iter()

@@ -63,6 +63,20 @@ impl NeighbourGrid {
         }
     }
 
+    /// Heap bytes of the cell tables and the per-particle cell and order arrays.
+    pub fn heap_bytes(&self) -> usize {
+        [
+            &self.rank_of_cell,
+            &self.cell_start,
+            &self.particle_cell,
+            &self.order,
+            &self.cursor,
+        ]
+        .iter()
+        .map(|v| v.capacity() * std::mem::size_of::<u32>())
+        .sum()
+    }
+
     /// Sorts `positions` into cells. Afterwards [`Self::order`] gives the permutation that the
     /// caller must apply to every per-particle array (including `positions`) before querying.
     pub fn build(&mut self, positions: &[Vec3A]) {

@@ -26,6 +26,14 @@ impl Particles {
         self.pos.is_empty()
     }
 
+    /// Heap bytes of the per-particle arrays (their capacities).
+    pub fn heap_bytes(&self) -> usize {
+        use std::mem::size_of;
+        (self.pos.capacity() + self.vel.capacity() + self.acc.capacity()) * size_of::<Vec3A>()
+            + (self.rho.capacity() + self.pressure.capacity()) * size_of::<f32>()
+            + self.id.capacity() * size_of::<u32>()
+    }
+
     /// The id the next [`Particles::push`] hands out.
     pub fn next_id(&self) -> u32 {
         self.next_id.max(self.id.len() as u32)
