@@ -67,6 +67,8 @@ pub struct BenchReport {
     /// Heap bytes of the walls' discrete boundaries (voxels, planes, lookup tables).
     pub wall_bytes: usize,
     pub wall_bytes_per_voxel: f64,
+    /// Distinct patterns the walls' candidate lists share.
+    pub wall_candidate_patterns: usize,
     /// /proc/loadavg when the timed steps ended (the machine may be shared).
     pub load_average: String,
 }
@@ -205,6 +207,7 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
         wall_voxels,
         wall_bytes,
         wall_bytes_per_voxel: wall_bytes as f64 / wall_voxels.max(1) as f64,
+        wall_candidate_patterns: walls.iter().map(|w| w.boundary.candidate_patterns()).sum(),
         load_average: std::fs::read_to_string("/proc/loadavg")
             .unwrap_or_default()
             .trim()
@@ -260,10 +263,11 @@ impl BenchReport {
             m.solver_buffers
         );
         println!(
-            "walls: {} voxels, {:.1} MB = {:.0} bytes per voxel",
+            "walls: {} voxels, {:.1} MB = {:.0} bytes per voxel, {} candidate-list patterns",
             self.wall_voxels,
             self.wall_bytes as f64 / 1e6,
-            self.wall_bytes_per_voxel
+            self.wall_bytes_per_voxel,
+            self.wall_candidate_patterns
         );
     }
 }

@@ -699,8 +699,11 @@ fn container_box_voxels_carry_the_plane_of_their_nearest_feature() {
     };
     let mut kinds = [0; 3];
     for voxel in boundary.voxels() {
-        let centre = voxel.centre.as_dvec3();
-        let (min, max) = (voxel.cell.as_dvec3() * a, (voxel.cell + 1).as_dvec3() * a);
+        let centre = voxel.centre().as_dvec3();
+        let (min, max) = (
+            voxel.cell(a).as_dvec3() * a,
+            (voxel.cell(a) + 1).as_dvec3() * a,
+        );
         let inside = |p: DVec3| p.cmpge(min).all() && p.cmple(max).all();
         // (kind, feature point P, inward normal n, H): the plane lies H from P towards the
         // wall, so d_j = (r_j - P) . n + H.
@@ -732,25 +735,25 @@ fn container_box_voxels_carry_the_plane_of_their_nearest_feature() {
                 (0, point, inward(point, axes), 0.0)
             };
         kinds[kind] += 1;
-        let expected_kind = match voxel.feature {
+        let expected_kind = match voxel.feature() {
             polywall::wall::Feature::Face(_) => 0,
             polywall::wall::Feature::Edge(_) => 1,
             polywall::wall::Feature::Vertex(_) => 2,
         };
-        assert_eq!(expected_kind, kind, "cell {:?}", voxel.cell);
+        assert_eq!(expected_kind, kind, "cell {:?}", voxel.cell(a));
         assert!(
-            (voxel.normal.as_dvec3() - normal).length() < 1e-6,
+            (voxel.normal().as_dvec3() - normal).length() < 1e-6,
             "cell {:?}",
-            voxel.cell
+            voxel.cell(a)
         );
         let d = (centre - point).dot(normal) + offset;
         assert!(
             (voxel.d as f64 - d).abs() < 1e-6,
             "cell {:?}: {} vs {d}",
-            voxel.cell,
+            voxel.cell(a),
             voxel.d
         );
-        assert!(!voxel.two_sided);
+        assert!(!voxel.two_sided());
     }
     assert!(
         kinds[0] > 500 && kinds[1] > 100 && kinds[2] == 8,
@@ -764,7 +767,7 @@ fn container_box_voxels_carry_the_plane_of_their_nearest_feature() {
 fn brute_force_nearest(boundary: &DiscreteBoundary, p: Vec3A) -> Option<(u32, f32)> {
     let (mut best, mut best_d2) = (u32::MAX, f32::INFINITY);
     for (j, v) in boundary.voxels().iter().enumerate() {
-        let d2 = p.distance_squared(v.centre);
+        let d2 = p.distance_squared(v.centre());
         if d2 < best_d2 {
             best = j as u32;
             best_d2 = d2;
@@ -840,7 +843,7 @@ fn nearest_voxel_lookup_agrees_with_brute_force() {
                 // Right at reach from a voxel centre.
                 2 => {
                     let v = boundary.voxels()[rng.random_range(0..boundary.voxel_count())];
-                    v.centre + (random_unit(&mut rng) * reach).as_vec3a()
+                    v.centre() + (random_unit(&mut rng) * reach).as_vec3a()
                 }
                 // On lattice points (cell corners, edge and face midpoints): many ties.
                 3 => {
@@ -850,7 +853,7 @@ fn nearest_voxel_lookup_agrees_with_brute_force() {
                 // Close to the mesh.
                 4 => {
                     let v = boundary.voxels()[rng.random_range(0..boundary.voxel_count())];
-                    v.centre + (random_unit(&mut rng) * rng.random_range(0.0..a)).as_vec3a()
+                    v.centre() + (random_unit(&mut rng) * rng.random_range(0.0..a)).as_vec3a()
                 }
                 // Far away.
                 _ => (random_unit(&mut rng) * rng.random_range(1.0..1e4)).as_vec3a(),
@@ -865,9 +868,9 @@ fn nearest_voxel_lookup_agrees_with_brute_force() {
                     inside_reach += 1;
                     let v = boundary.voxels()[j as usize];
                     let sample = boundary.query(p).unwrap();
-                    assert_eq!(sample.d, (p - v.centre).dot(v.normal) + v.d);
-                    assert_eq!(sample.normal, v.normal);
-                    assert_eq!(sample.two_sided, v.two_sided);
+                    assert_eq!(sample.d, (p - v.centre()).dot(v.normal()) + v.d);
+                    assert_eq!(sample.normal, v.normal());
+                    assert_eq!(sample.two_sided, v.two_sided());
                 }
                 None => {
                     outside_reach += 1;
@@ -1260,7 +1263,10 @@ fn only_real_corners_and_creases_are_voxel_features() {
     };
     let mut edge_voxels = 0;
     for voxel in boundary.voxels() {
-        let (min, max) = (voxel.cell.as_dvec3() * a, (voxel.cell + 1).as_dvec3() * a);
+        let (min, max) = (
+            voxel.cell(a).as_dvec3() * a,
+            (voxel.cell(a) + 1).as_dvec3() * a,
+        );
         // The box edges and corners this cell holds, from the box itself.
         let corner_inside = (0..8).any(|c| {
             let p = DVec3::new(
@@ -1281,13 +1287,13 @@ fn only_real_corners_and_creases_are_voxel_features() {
                 })
             })
         });
-        match voxel.feature {
+        match voxel.feature() {
             polywall::wall::Feature::Vertex(v) => {
                 assert_eq!(
                     on_bounds(mesh.vertices[v as usize]),
                     3,
                     "cell {:?}",
-                    voxel.cell
+                    voxel.cell(a)
                 )
             }
             polywall::wall::Feature::Edge(e) => {
@@ -1298,14 +1304,14 @@ fn only_real_corners_and_creases_are_voxel_features() {
                 assert!(
                     on_bounds(p) >= 2 && on_bounds(q) >= 2,
                     "cell {:?}: edge {p} {q} is not on a box edge",
-                    voxel.cell
+                    voxel.cell(a)
                 );
-                assert!(!corner_inside, "cell {:?}", voxel.cell);
+                assert!(!corner_inside, "cell {:?}", voxel.cell(a));
             }
             polywall::wall::Feature::Face(_) => assert!(
                 !holds_box_edge && !corner_inside,
                 "cell {:?} holds a box edge or corner but carries a face plane",
-                voxel.cell
+                voxel.cell(a)
             ),
         }
     }
@@ -1390,13 +1396,13 @@ fn concave_feature_planes_fill_and_convex_ones_cut() {
         let boundary = DiscreteBoundary::build(&mesh, kind, 0.02, 0.5, 0.06, "box").unwrap();
         let mut counts = [0usize; 3];
         for voxel in boundary.voxels() {
-            let (slot, want) = match voxel.feature {
+            let (slot, want) = match voxel.feature() {
                 Feature::Face(_) => (0, false),
                 Feature::Edge(_) => (1, concave),
                 Feature::Vertex(_) => (2, concave),
             };
             counts[slot] += 1;
-            assert_eq!(voxel.fills, want, "{kind:?} {:?}", voxel.feature);
+            assert_eq!(voxel.fills(), want, "{kind:?} {:?}", voxel.feature());
         }
         assert!(counts.iter().all(|&c| c > 0), "{counts:?}");
     }

@@ -51,7 +51,7 @@ impl PolygonWall {
     pub fn new(boundary: &DiscreteBoundary) -> PolygonWall {
         PolygonWall {
             reach: ReachMap::new(
-                boundary.voxels().iter().map(|v| v.centre),
+                boundary.voxels().iter().map(|v| v.centre()),
                 boundary.reach() as f32,
             ),
             planes: Vec::new(),

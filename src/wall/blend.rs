@@ -49,11 +49,11 @@ impl DiscreteBoundary {
         // voxel j's plane seen from p: signed distance and normal, a shell's turned to p's side
         let seen = |j: u32| {
             let v = &self.voxelization.voxels[j as usize];
-            let d = (p - v.centre).dot(v.normal) + v.d;
-            if v.two_sided && d < 0.0 {
-                (-d, -v.normal)
+            let d = (p - v.centre()).dot(v.normal()) + v.d;
+            if v.two_sided() && d < 0.0 {
+                (-d, -v.normal())
             } else {
-                (d, v.normal)
+                (d, v.normal())
             }
         };
         if let Some(j) = self.candidates.uniform_plane(base.as_ivec3()) {

@@ -7,7 +7,7 @@ use rustc_hash::FxHashMap;
 use super::mesh::{MeshError, TriMesh};
 use super::nearest::{CandidateLists, NearestVoxel};
 use super::topology::Topology;
-use super::voxelizer::{cell_key, voxelize, Grid, Voxel, Voxelization, CELL_LIMIT};
+use super::voxelizer::{cell_key, voxelize, Grid, Voxel, Voxelization, CELL_LIMIT, FEATURE_LIMIT};
 use super::{map_bytes, vec_bytes, WallKind, WallSample};
 
 /// A wall mesh turned into voxels with planes, in the mesh's own (body) frame.
@@ -47,6 +47,7 @@ impl DiscreteBoundary {
             mesh.invert();
         }
         let topology = Topology::build(&mesh, label)?;
+        check_feature_count(&mesh, &topology, label)?;
         if kind != WallKind::Shell {
             check_closed(&mesh, &topology, kind, label)?;
         }
@@ -76,11 +77,12 @@ impl DiscreteBoundary {
         let voxel_of_cell: FxHashMap<u64, u32> = voxels
             .iter()
             .enumerate()
-            .filter_map(|(j, v)| cell_key(v.cell).map(|key| (key, j as u32)))
+            .filter_map(|(j, v)| cell_key(v.cell(voxel_size)).map(|key| (key, j as u32)))
             .collect();
         let candidates = CandidateLists::build(voxels, &voxel_of_cell, grid, reach);
         let (cell_lo, cell_hi) = voxels.iter().fold((IVec3::MAX, IVec3::MIN), |(lo, hi), v| {
-            (lo.min(v.cell), hi.max(v.cell))
+            let cell = v.cell(voxel_size);
+            (lo.min(cell), hi.max(cell))
         });
         let margin = 1e-9 * voxel_size;
         let voxel_bounds = (
@@ -108,10 +110,10 @@ impl DiscreteBoundary {
         let nearest = self.nearest_voxel(p)?;
         let voxel = &self.voxelization.voxels[nearest.voxel as usize];
         Some(WallSample {
-            d: (p - voxel.centre).dot(voxel.normal) + voxel.d,
-            normal: voxel.normal,
-            two_sided: voxel.two_sided,
-            fills: voxel.fills,
+            d: (p - voxel.centre()).dot(voxel.normal()) + voxel.d,
+            normal: voxel.normal(),
+            two_sided: voxel.two_sided(),
+            fills: voxel.fills(),
         })
     }
 
@@ -171,6 +173,11 @@ impl DiscreteBoundary {
         self.candidates.entry_count()
     }
 
+    /// Number of distinct patterns the candidate lists share.
+    pub fn candidate_patterns(&self) -> usize {
+        self.candidates.pattern_count()
+    }
+
     /// Heap bytes of the voxels, their triangle lists, the cell maps and the candidate lists
     /// (the mesh copy and topology not included).
     pub fn heap_bytes(&self) -> usize {
@@ -199,6 +206,24 @@ fn check_parameters(voxel_size: f64, k: f64, reach: f64, label: &str) -> Result<
     }
     if !(reach.is_finite() && reach > 0.0) {
         return invalid(format!("reach {reach} must be positive"));
+    }
+    Ok(())
+}
+
+/// A voxel packs its feature's index in 28 bits ([`FEATURE_LIMIT`]).
+fn check_feature_count(mesh: &TriMesh, topology: &Topology, label: &str) -> Result<(), MeshError> {
+    let most = mesh
+        .vertices
+        .len()
+        .max(mesh.triangles.len())
+        .max(topology.edges().len());
+    if most >= FEATURE_LIMIT as usize {
+        return Err(MeshError::InvalidParameter {
+            label: label.to_string(),
+            message: format!(
+                "the mesh has {most} vertices, edges or triangles, more than the {FEATURE_LIMIT} supported"
+            ),
+        });
     }
     Ok(())
 }

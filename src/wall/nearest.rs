@@ -26,22 +26,43 @@ pub struct NearestVoxel {
 /// D_c + rho of p and D_c + 2 rho of c (D_c: c to its nearest voxel centre), and matters only
 /// if within reach + rho of c. Voxel centres are cell centres, so all of this is exact lattice
 /// arithmetic. A candidate that a nearer one beats over the whole cell is dropped.
+///
+/// A list is stored as its first voxel plus a shared *pattern*, the other voxels' index
+/// differences from the first: voxels are numbered in cell order, so along a flat face or a
+/// straight edge neighbouring query cells see the same differences, and a box tank's millions
+/// of lists share a few thousand patterns.
 #[derive(Clone, Debug)]
 pub(super) struct CandidateLists {
     /// Query cell -> list index.
     list_of_cell: CellIndex,
-    /// List i is `voxels[offsets[i]..offsets[i + 1]]`.
-    offsets: Vec<u32>,
-    voxels: Vec<u32>,
+    /// Per list: its first voxel and its pattern.
+    heads: Vec<ListHead>,
+    /// Pattern i is `deltas[pattern_starts[i]..pattern_starts[i + 1]]`: each candidate's voxel
+    /// index less the list's first (0 for the first itself), in the list's order.
+    pattern_starts: Vec<u32>,
+    deltas: Vec<i32>,
     cell_size: f32,
     inv_cell_size: f32,
     /// Added to |p - c| in the scan's stopping bound to absorb f32 rounding (length units).
     stop_slack: f32,
     reach_squared: f32,
-    /// Per list: the 8 query cells from this one to +1 on each axis have centres whose nearest
-    /// voxels share one plane (so a particle amid those centres sees that plane alone).
-    uniform_stencil: Vec<bool>,
 }
+
+/// One candidate list: `first` (u32::MAX for an empty list) and the pattern index, whose top
+/// bit ([`UNIFORM_STENCIL`]) says that the 8 query cells from this one to +1 on each axis have
+/// centres whose nearest voxels share one plane (so a particle amid those centres sees that
+/// plane alone).
+#[derive(Clone, Copy, Debug)]
+struct ListHead {
+    first: u32,
+    pattern: u32,
+}
+
+const UNIFORM_STENCIL: u32 = 1 << 31;
+
+/// Query cells whose candidates are searched at once during the build: bounds the set-up's
+/// transient lists to this many.
+const BUILD_CHUNK: usize = 1 << 16;
 
 /// Query cells are indexed by a dense array over their bounding box when that has at most this
 /// many cells per query cell (4 bytes each, against about 20-30 for a hash map entry).
@@ -118,20 +139,35 @@ const DOMINATION_REFERENCES: usize = 4;
 impl CandidateLists {
     /// Number of query cells with a list.
     pub(super) fn list_count(&self) -> usize {
-        self.offsets.len() - 1
+        self.heads.len()
     }
 
     /// Total entries of all lists.
     pub(super) fn entry_count(&self) -> usize {
-        self.voxels.len()
+        self.heads
+            .iter()
+            .map(|h| self.pattern(h.pattern).len())
+            .sum()
     }
 
-    /// Heap bytes of the cell index, the lists and the stencil flags.
+    /// Number of distinct patterns the lists share.
+    pub(super) fn pattern_count(&self) -> usize {
+        self.pattern_starts.len() - 1
+    }
+
+    /// Heap bytes of the cell index, the list heads and the patterns.
     pub(super) fn heap_bytes(&self) -> usize {
         self.list_of_cell.heap_bytes()
-            + vec_bytes(&self.offsets)
-            + vec_bytes(&self.uniform_stencil)
-            + vec_bytes(&self.voxels)
+            + vec_bytes(&self.heads)
+            + vec_bytes(&self.pattern_starts)
+            + vec_bytes(&self.deltas)
+    }
+
+    /// The deltas of the pattern a head names (its uniform-stencil bit ignored).
+    #[inline(always)]
+    fn pattern(&self, pattern: u32) -> &[i32] {
+        let i = (pattern & !UNIFORM_STENCIL) as usize;
+        &self.deltas[self.pattern_starts[i] as usize..self.pattern_starts[i + 1] as usize]
     }
 
     pub(super) fn build(
@@ -140,10 +176,12 @@ impl CandidateLists {
         grid: Grid,
         reach: f64,
     ) -> CandidateLists {
+        // voxel indices differ by less than 2^31, so a pattern's deltas fit an i32
+        assert!(voxels.len() < 1 << 31, "too many voxels");
         let reach_cells = reach / grid.cell_size;
         let max_coordinate = voxels
             .iter()
-            .map(|v| v.cell.abs().max_element())
+            .map(|v| v.cell(grid.cell_size).abs().max_element())
             .max()
             .unwrap_or(0) as f64;
         // Half-size of the cell a query point is taken to lie in, in cells: widened so that f32
@@ -153,49 +191,51 @@ impl CandidateLists {
         let rho = 3f64.sqrt() * half;
         let cap = reach_cells + rho;
         let offsets = lattice_offsets(cap);
-        let cells = query_cells(voxels, &offsets);
+        let cells = query_cells(voxels, grid, &offsets);
 
-        let lists: Vec<Vec<u32>> = cells
-            .par_iter()
-            .map(|&key| {
-                let search = (&offsets[..], voxel_of_cell, cap, rho);
-                undominated_candidates(cell_of_key(key), search, half)
-            })
-            .collect();
-
-        let mut list_offsets = Vec::with_capacity(lists.len() + 1);
-        list_offsets.push(0u32);
-        let mut flat = Vec::with_capacity(lists.iter().map(Vec::len).sum());
-        for list in &lists {
-            flat.extend_from_slice(list);
-            list_offsets.push(flat.len() as u32);
+        let mut patterns = Patterns::default();
+        let mut heads = Vec::with_capacity(cells.len());
+        for chunk in cells.chunks(BUILD_CHUNK) {
+            let lists: Vec<Vec<u32>> = chunk
+                .par_iter()
+                .map(|&key| {
+                    let search = (&offsets[..], voxel_of_cell, cap, rho);
+                    undominated_candidates(cell_of_key(key), search, half)
+                })
+                .collect();
+            heads.extend(lists.iter().map(|list| patterns.head(list)));
         }
         let list_of_cell = CellIndex::new(&cells, DENSE_FACTOR);
         let first = |cell: IVec3| {
-            let list = list_of_cell.get(cell)? as usize;
-            (list_offsets[list] < list_offsets[list + 1]).then(|| flat[list_offsets[list] as usize])
+            let head = heads[list_of_cell.get(cell)? as usize];
+            (head.first != u32::MAX).then_some(head.first)
         };
-        let uniform_stencil = cells
+        let uniform: Vec<bool> = cells
             .par_iter()
             .map(|&key| stencil_is_uniform(cell_of_key(key), &first, voxels))
             .collect();
+        for (head, uniform) in heads.iter_mut().zip(uniform) {
+            if uniform {
+                head.pattern |= UNIFORM_STENCIL;
+            }
+        }
         let reach = reach as f32;
         CandidateLists {
             list_of_cell,
-            offsets: list_offsets,
-            voxels: flat,
+            heads,
+            pattern_starts: patterns.starts,
+            deltas: patterns.deltas,
             cell_size: grid.cell_size as f32,
             inv_cell_size: (1.0 / grid.cell_size) as f32,
             stop_slack: ((half - 0.5) * grid.cell_size) as f32,
             reach_squared: reach * reach,
-            uniform_stencil,
         }
     }
 
     /// The voxel of `cell`'s centre when the 8-cell stencil from `cell` is uniform.
     pub(super) fn uniform_plane(&self, cell: IVec3) -> Option<u32> {
-        let list = self.list_of_cell.get(cell)? as usize;
-        self.uniform_stencil[list].then(|| self.voxels[self.offsets[list] as usize])
+        let head = self.heads[self.list_of_cell.get(cell)? as usize];
+        (head.pattern & UNIFORM_STENCIL != 0).then_some(head.first)
     }
 
     /// The voxel nearest to the centre of `cell` (a query cell: one within reach of a voxel),
@@ -203,9 +243,8 @@ impl CandidateLists {
     /// distances go to the lower (z, y, x) offset, not the lower voxel index as in `nearest`;
     /// either is a fixed choice per cell.
     pub(super) fn nearest_to_centre(&self, cell: IVec3) -> Option<u32> {
-        let list = self.list_of_cell.get(cell)? as usize;
-        (self.offsets[list] < self.offsets[list + 1])
-            .then(|| self.voxels[self.offsets[list] as usize])
+        let head = self.heads[self.list_of_cell.get(cell)? as usize];
+        (head.first != u32::MAX).then_some(head.first)
     }
 
     pub(super) fn nearest(&self, voxels: &[Voxel], p: Vec3A) -> Option<NearestVoxel> {
@@ -214,9 +253,8 @@ impl CandidateLists {
         }
         let cell = (p * self.inv_cell_size).floor();
         // Cells beyond the packable range are farther than the reach from every voxel.
-        let list = self.list_of_cell.get(cell.as_ivec3())?;
+        let head = self.heads[self.list_of_cell.get(cell.as_ivec3())? as usize];
         let centre = (cell + 0.5) * self.cell_size;
-        let range = self.offsets[list as usize] as usize..self.offsets[list as usize + 1] as usize;
         let mut best = NearestVoxel {
             voxel: u32::MAX,
             distance_squared: f32::INFINITY,
@@ -226,8 +264,9 @@ impl CandidateLists {
         // exceeds the best distance, no later candidate can be nearer.
         let from_centre = p.distance(centre) + self.stop_slack;
         let mut stop_squared = f32::INFINITY;
-        for &v in &self.voxels[range] {
-            let r = voxels[v as usize].centre;
+        for &delta in self.pattern(head.pattern) {
+            let v = head.first.wrapping_add_signed(delta);
+            let r = voxels[v as usize].centre();
             if r.distance_squared(centre) > stop_squared {
                 break;
             }
@@ -240,6 +279,33 @@ impl CandidateLists {
             }
         }
         (best.distance_squared <= self.reach_squared).then_some(best)
+    }
+}
+
+/// The distinct patterns of the lists built so far, in order of first use.
+#[derive(Default)]
+struct Patterns {
+    index: FxHashMap<Vec<i32>, u32>,
+    starts: Vec<u32>,
+    deltas: Vec<i32>,
+}
+
+impl Patterns {
+    /// The head of `list` (voxel indices), its pattern added if new.
+    fn head(&mut self, list: &[u32]) -> ListHead {
+        if self.starts.is_empty() {
+            self.starts.push(0);
+        }
+        let first = list.first().copied().unwrap_or(u32::MAX);
+        // wrapping differences of u32 indices read as i32 are exact: indices stay below 2^31
+        let key: Vec<i32> = list.iter().map(|&v| v.wrapping_sub(first) as i32).collect();
+        let next = self.index.len() as u32;
+        let pattern = *self.index.entry(key).or_insert_with_key(|key| {
+            self.deltas.extend_from_slice(key);
+            self.starts.push(self.deltas.len() as u32);
+            next
+        });
+        ListHead { first, pattern }
     }
 }
 
@@ -297,10 +363,10 @@ fn stencil_is_uniform(
 /// Whether two voxels' planes are the same plane (up to f32 rounding of their offsets), with
 /// the same sidedness.
 fn coplanar(a: &Voxel, b: &Voxel) -> bool {
-    let offset = |v: &Voxel| v.centre.dot(v.normal) - v.d;
-    let scale = 1e-6 * (1.0 + a.centre.abs().max_element() + b.centre.abs().max_element());
-    a.two_sided == b.two_sided
-        && a.normal.dot(b.normal) > 1.0 - 1e-6
+    let offset = |v: &Voxel| v.centre().dot(v.normal()) - v.d;
+    let scale = 1e-6 * (1.0 + a.centre().abs().max_element() + b.centre().abs().max_element());
+    a.two_sided() == b.two_sided()
+        && a.normal().dot(b.normal()) > 1.0 - 1e-6
         && (offset(a) - offset(b)).abs() <= scale
 }
 
@@ -333,13 +399,14 @@ fn lattice_offsets(radius: f64) -> Vec<(IVec3, i32)> {
 
 /// Keys of all cells within the offsets' radius of some voxel, sorted. Voxels come sorted by
 /// cell, so each chunk covers a compact region and deduplicates most of its cells locally.
-fn query_cells(voxels: &[Voxel], offsets: &[(IVec3, i32)]) -> Vec<u64> {
+fn query_cells(voxels: &[Voxel], grid: Grid, offsets: &[(IVec3, i32)]) -> Vec<u64> {
     let mut keys: Vec<u64> = voxels
         .par_chunks(256)
         .flat_map_iter(|chunk| {
             let mut set = FxHashSet::default();
             for v in chunk {
-                set.extend(offsets.iter().filter_map(|&(o, _)| cell_key(v.cell + o)));
+                let cell = v.cell(grid.cell_size);
+                set.extend(offsets.iter().filter_map(|&(o, _)| cell_key(cell + o)));
             }
             set.into_iter()
         })

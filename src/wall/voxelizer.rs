@@ -1,7 +1,7 @@
 //! Exact voxelization of a mesh into the discrete boundary's voxels, each with one plane
 //! (SPEC sec. 4.1-4.2 and 5).
 
-use glam::{DVec3, IVec3, Vec3A};
+use glam::{DVec3, IVec3, Vec3, Vec3A};
 use rayon::prelude::*;
 
 use super::geometry::{
@@ -58,23 +58,100 @@ pub enum Feature {
 }
 
 /// One voxel of the discrete boundary: the triple <n_j, r_j, d_j> (eq. 14), its plane being
-/// `(r - r_j) . n_j + d_j = 0`.
+/// `(r - r_j) . n_j + d_j = 0`. 32 bytes: the cell is not stored but recomputed from the
+/// centre ([`Voxel::cell`]), and the feature shares a word with the two flags.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Voxel {
     /// r_j, the cell centre.
-    pub centre: Vec3A,
+    centre: Vec3,
     /// n_j, unit, pointing to the fluid side.
-    pub normal: Vec3A,
-    pub cell: IVec3,
+    normal: Vec3,
     /// d_j, the signed distance of r_j to the plane.
     pub d: f32,
+    /// The feature's index in bits 0-27, its kind in bits 28-29 ([`FEATURE_KIND_SHIFT`]),
+    /// `two_sided` in bit 30 and `fills` in bit 31.
+    bits: u32,
+}
+
+/// Feature indices (vertex, edge or triangle) must be below this to be packed in a voxel.
+pub const FEATURE_LIMIT: u32 = 1 << FEATURE_KIND_SHIFT;
+const FEATURE_KIND_SHIFT: u32 = 28;
+const TWO_SIDED_BIT: u32 = 1 << 30;
+const FILLS_BIT: u32 = 1 << 31;
+
+impl Voxel {
+    /// `feature`'s index must be below [`FEATURE_LIMIT`].
+    fn new(
+        centre: Vec3,
+        normal: Vec3,
+        d: f32,
+        feature: Feature,
+        two_sided: bool,
+        fills: bool,
+    ) -> Voxel {
+        let (kind, index) = match feature {
+            Feature::Face(t) => (0, t),
+            Feature::Edge(e) => (1, e),
+            Feature::Vertex(v) => (2, v),
+        };
+        assert!(
+            index < FEATURE_LIMIT,
+            "feature index {index} too large to pack"
+        );
+        let flag = |set: bool, bit: u32| if set { bit } else { 0 };
+        Voxel {
+            centre,
+            normal,
+            d,
+            bits: index
+                | kind << FEATURE_KIND_SHIFT
+                | flag(two_sided, TWO_SIDED_BIT)
+                | flag(fills, FILLS_BIT),
+        }
+    }
+
+    /// r_j, the cell centre.
+    #[inline(always)]
+    pub fn centre(&self) -> Vec3A {
+        self.centre.into()
+    }
+
+    /// n_j, unit, pointing to the fluid side.
+    #[inline(always)]
+    pub fn normal(&self) -> Vec3A {
+        self.normal.into()
+    }
+
     /// The plane has fluid on both sides (a shell's face, interior edge or interior vertex).
-    pub two_sided: bool,
+    #[inline(always)]
+    pub fn two_sided(&self) -> bool {
+        self.bits & TWO_SIDED_BIT != 0
+    }
+
     /// The plane lies in front of its feature, into the fluid: a concave edge's or vertex's
     /// plane that fills the valley or pit (SPEC sec. 5). Such a plane is nearer the fluid than
     /// the faces it stands for, so the guard keeps particles off the faces themselves instead.
-    pub fills: bool,
-    pub feature: Feature,
+    #[inline(always)]
+    pub fn fills(&self) -> bool {
+        self.bits & FILLS_BIT != 0
+    }
+
+    /// The mesh feature the plane comes from.
+    pub fn feature(&self) -> Feature {
+        let index = self.bits & (FEATURE_LIMIT - 1);
+        match (self.bits >> FEATURE_KIND_SHIFT) & 3 {
+            0 => Feature::Face(index),
+            1 => Feature::Edge(index),
+            _ => Feature::Vertex(index),
+        }
+    }
+
+    /// The voxel's cell on the grid of cell size `cell_size`: the f32 centre lies within
+    /// 2^-24 of its coordinate's magnitude from the true centre, far inside the cell for every
+    /// packable cell (|i| < [`CELL_LIMIT`] = 2^20), so the floor recovers the cell exactly.
+    pub fn cell(&self, cell_size: f64) -> IVec3 {
+        Grid { cell_size }.cell_of(self.centre.as_dvec3())
+    }
 }
 
 /// Voxels sorted by cell key, with the triangles overlapping each.
@@ -140,17 +217,17 @@ pub fn voxelize(
             let plane = feature_plane(mesh, topology, feature, ka);
             let centre = grid.cell_centre(cell);
             let two_sided = shell && !is_border(topology, feature);
-            Voxel {
-                centre: centre.as_vec3a(),
-                normal: plane.normal.as_vec3a(),
-                cell,
-                d: plane.signed_distance(centre) as f32,
-                two_sided,
-                fills: !two_sided
-                    && feature_point(mesh, topology, feature)
-                        .is_some_and(|f| plane.signed_distance(f) < 0.0),
+            let fills = !two_sided
+                && feature_point(mesh, topology, feature)
+                    .is_some_and(|f| plane.signed_distance(f) < 0.0);
+            Voxel::new(
+                centre.as_vec3(),
+                plane.normal.as_vec3(),
+                plane.signed_distance(centre) as f32,
                 feature,
-            }
+                two_sided,
+                fills,
+            )
         })
         .collect();
     Voxelization {
