@@ -64,42 +64,91 @@ const UNIFORM_STENCIL: u32 = 1 << 31;
 /// transient lists to this many.
 const BUILD_CHUNK: usize = 1 << 16;
 
-/// Query cells are indexed by a dense array over their bounding box when that has at most this
-/// many cells per query cell (4 bytes each, against about 20-30 for a hash map entry).
+/// Query cells are indexed through bricks over their bounding box when that has at most this
+/// many bricks per query cell (4 bytes each, against about 20-30 for a hash map entry).
 const DENSE_FACTOR: usize = 8;
 
+/// A brick of the dense cell index is 2^BRICK_SHIFT cells on a side.
+const BRICK_SHIFT: u32 = 2;
+const BRICK_CELLS: usize = 1 << (3 * BRICK_SHIFT);
+
 /// Query cell -> index of its candidate list. Box tanks and compact meshes fill much of their
-/// bounding box with query cells, and a dense array is then both smaller and faster (no hashing,
-/// neighbouring cells close in memory) than a hash map; sparse layouts (a long diagonal mesh)
-/// keep the map.
+/// bounding box with query cells, and an array over bricks of 4 x 4 x 4 cells is then both
+/// smaller and faster (no hashing, neighbouring cells close in memory) than a hash map, and
+/// leaves out the bricks without query cells (a tank's inside); sparse layouts (a long
+/// diagonal mesh) keep the map.
 #[derive(Clone, Debug)]
 enum CellIndex {
-    /// `lists[(z * dims.y + y) * dims.x + x]` for cell `min + (x, y, z)`; `u32::MAX`: none.
+    /// `bricks` over the bricks from cell `min` ((z, y, x)-major, `dims` bricks): the brick's
+    /// slot in `lists`, `u32::MAX` for a brick without query cells. A slot holds the list
+    /// index of each of its cells ((z, y, x)-major), `u32::MAX` for none.
     Dense {
         min: IVec3,
         dims: IVec3,
+        bricks: Vec<u32>,
         lists: Vec<u32>,
     },
     Sparse(FxHashMap<u64, u32>),
 }
 
+/// Cell `q` (from the dense index's `min`) as its brick's index among `dims` bricks and its
+/// index within the brick; `None` outside the bricks.
+#[inline(always)]
+fn brick_address(q: I64Vec3, dims: I64Vec3) -> Option<(usize, usize)> {
+    let b = I64Vec3::new(q.x >> BRICK_SHIFT, q.y >> BRICK_SHIFT, q.z >> BRICK_SHIFT);
+    if q.cmplt(I64Vec3::ZERO).any() || b.cmpge(dims).any() {
+        return None;
+    }
+    let m = (1 << BRICK_SHIFT) - 1;
+    let within = ((q.z & m) << (2 * BRICK_SHIFT)) | ((q.y & m) << BRICK_SHIFT) | (q.x & m);
+    Some((
+        ((b.z * dims.y + b.y) * dims.x + b.x) as usize,
+        within as usize,
+    ))
+}
+
 impl CellIndex {
     /// Index for sorted, distinct cell `keys`, list i belonging to `keys[i]`.
     fn new(keys: &[u64], dense_factor: usize) -> CellIndex {
+        if keys.is_empty() {
+            return CellIndex::Sparse(FxHashMap::default());
+        }
         let cells: Vec<IVec3> = keys.iter().map(|&k| cell_of_key(k)).collect();
         let (min, max) = cells.iter().fold((IVec3::MAX, IVec3::MIN), |(lo, hi), &c| {
             (lo.min(c), hi.max(c))
         });
-        let dims = (max - min + 1).max(IVec3::ZERO);
-        let volume = dims.as_i64vec3().element_product() as u64;
-        if volume > 0 && volume <= (dense_factor * cells.len()) as u64 {
-            let mut lists = vec![u32::MAX; volume as usize];
-            let d = dims.as_i64vec3();
-            for (i, &c) in cells.iter().enumerate() {
-                let q = (c - min).as_i64vec3();
-                lists[((q.z * d.y + q.y) * d.x + q.x) as usize] = i as u32;
+        let span = (max - min).as_i64vec3();
+        let dims = I64Vec3::new(
+            span.x >> BRICK_SHIFT,
+            span.y >> BRICK_SHIFT,
+            span.z >> BRICK_SHIFT,
+        ) + 1;
+        let volume = dims.element_product() as u64;
+        if volume <= (dense_factor * cells.len()) as u64 {
+            let address = |c: IVec3| {
+                brick_address((c - min).as_i64vec3(), dims).expect("cells lie in their bounds")
+            };
+            // slots in order of first use: the cells come sorted, so a slab's bricks fill together
+            let mut bricks = vec![u32::MAX; volume as usize];
+            let mut slots = 0;
+            for &c in &cells {
+                let brick = &mut bricks[address(c).0];
+                if *brick == u32::MAX {
+                    *brick = slots;
+                    slots += 1;
+                }
             }
-            return CellIndex::Dense { min, dims, lists };
+            let mut lists = vec![u32::MAX; slots as usize * BRICK_CELLS];
+            for (i, &c) in cells.iter().enumerate() {
+                let (brick, within) = address(c);
+                lists[bricks[brick] as usize * BRICK_CELLS + within] = i as u32;
+            }
+            return CellIndex::Dense {
+                min,
+                dims: dims.as_ivec3(),
+                bricks,
+                lists,
+            };
         }
         CellIndex::Sparse(
             keys.iter()
@@ -111,14 +160,20 @@ impl CellIndex {
 
     fn get(&self, cell: IVec3) -> Option<u32> {
         match self {
-            CellIndex::Dense { min, dims, lists } => {
+            CellIndex::Dense {
+                min,
+                dims,
+                bricks,
+                lists,
+            } => {
                 // in i64: a far point's cell may sit at the ends of the i32 range
                 let q = cell.as_i64vec3() - min.as_i64vec3();
-                let d = dims.as_i64vec3();
-                if q.cmplt(I64Vec3::ZERO).any() || q.cmpge(d).any() {
+                let (brick, within) = brick_address(q, dims.as_i64vec3())?;
+                let slot = bricks[brick];
+                if slot == u32::MAX {
                     return None;
                 }
-                let i = lists[((q.z * d.y + q.y) * d.x + q.x) as usize];
+                let i = lists[slot as usize * BRICK_CELLS + within];
                 (i != u32::MAX).then_some(i)
             }
             CellIndex::Sparse(map) => map.get(&cell_key(cell)?).copied(),
@@ -127,7 +182,7 @@ impl CellIndex {
 
     fn heap_bytes(&self) -> usize {
         match self {
-            CellIndex::Dense { lists, .. } => vec_bytes(lists),
+            CellIndex::Dense { bricks, lists, .. } => vec_bytes(bricks) + vec_bytes(lists),
             CellIndex::Sparse(map) => map_bytes(map),
         }
     }
