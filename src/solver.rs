@@ -40,10 +40,11 @@ pub struct Solver {
     grid: NeighbourGrid,
     /// Each wall's pose at `time` (None: static), refreshed at the start of every step.
     poses: Vec<Option<WallPose>>,
-    scratch_v3: Vec<Vec3A>,
     scratch_f: Vec<f32>,
     scratch_u: Vec<u32>,
-    /// Positions at the start of the step, for the exact crossing guard.
+    /// Positions at the start of the step, for the exact crossing guard. Also the reorder
+    /// scratch of the vector arrays: it is written at the start of the integration and read
+    /// only by the guard after it, so the sort may use it (one buffer less).
     old_pos: Vec<Vec3A>,
     pub time: f64,
     pub steps: u64,
@@ -68,7 +69,6 @@ impl Solver {
             walls,
             pressure_solver: Some(pressure_solver),
             poses,
-            scratch_v3: Vec::new(),
             scratch_f: Vec::new(),
             scratch_u: Vec::new(),
             old_pos: Vec::new(),
@@ -149,7 +149,7 @@ impl Solver {
     /// positions, the pressure solver's and the boundary models' arrays.
     pub fn buffer_bytes(&self) -> usize {
         use std::mem::size_of;
-        (self.scratch_v3.capacity() + self.old_pos.capacity()) * size_of::<Vec3A>()
+        self.old_pos.capacity() * size_of::<Vec3A>()
             + self.scratch_f.capacity() * size_of::<f32>()
             + self.scratch_u.capacity() * size_of::<u32>()
             + self.solver_ref().heap_bytes()
@@ -180,8 +180,8 @@ impl StepStages for Solver {
         self.grid.build(&self.particles.pos);
         let order = self.grid.order();
         let p = &mut self.particles;
-        permute(&mut p.pos, &mut self.scratch_v3, order);
-        permute(&mut p.vel, &mut self.scratch_v3, order);
+        permute(&mut p.pos, &mut self.old_pos, order);
+        permute(&mut p.vel, &mut self.old_pos, order);
         permute(&mut p.rho, &mut self.scratch_f, order);
         permute(&mut p.pressure, &mut self.scratch_f, order);
         permute(&mut p.id, &mut self.scratch_u, order);
