@@ -4,7 +4,7 @@
 
 use glam::{I64Vec3, IVec3, Vec3A};
 use rayon::prelude::*;
-use rustc_hash::{FxHashMap, FxHashSet};
+use rustc_hash::FxHashMap;
 
 use super::voxelizer::{cell_key, cell_of_key, Grid, Voxel};
 use super::{map_bytes, vec_bytes};
@@ -113,8 +113,10 @@ impl CellIndex {
         if keys.is_empty() {
             return CellIndex::Sparse(FxHashMap::default());
         }
-        let cells: Vec<IVec3> = keys.iter().map(|&k| cell_of_key(k)).collect();
-        let (min, max) = cells.iter().fold((IVec3::MAX, IVec3::MIN), |(lo, hi), &c| {
+        // cells decoded from the keys on the fly: a materialized copy would be a transient
+        // 12 bytes per query cell
+        let cells = || keys.iter().map(|&k| cell_of_key(k));
+        let (min, max) = cells().fold((IVec3::MAX, IVec3::MIN), |(lo, hi), c| {
             (lo.min(c), hi.max(c))
         });
         let span = (max - min).as_i64vec3();
@@ -124,14 +126,14 @@ impl CellIndex {
             span.z >> BRICK_SHIFT,
         ) + 1;
         let volume = dims.element_product() as u64;
-        if volume <= (dense_factor * cells.len()) as u64 {
+        if volume <= (dense_factor * keys.len()) as u64 {
             let address = |c: IVec3| {
                 brick_address((c - min).as_i64vec3(), dims).expect("cells lie in their bounds")
             };
             // slots in order of first use: the cells come sorted, so a slab's bricks fill together
             let mut bricks = vec![u32::MAX; volume as usize];
             let mut slots = 0;
-            for &c in &cells {
+            for c in cells() {
                 let brick = &mut bricks[address(c).0];
                 if *brick == u32::MAX {
                     *brick = slots;
@@ -139,7 +141,7 @@ impl CellIndex {
                 }
             }
             let mut lists = vec![u32::MAX; slots as usize * BRICK_CELLS];
-            for (i, &c) in cells.iter().enumerate() {
+            for (i, c) in cells().enumerate() {
                 let (brick, within) = address(c);
                 lists[bricks[brick] as usize * BRICK_CELLS + within] = i as u32;
             }
@@ -452,22 +454,43 @@ fn lattice_offsets(radius: f64) -> Vec<(IVec3, i32)> {
     offsets
 }
 
-/// Keys of all cells within the offsets' radius of some voxel, sorted. Voxels come sorted by
-/// cell, so each chunk covers a compact region and deduplicates most of its cells locally.
+/// Keys of all cells within the offsets' radius of some voxel, sorted. Built one z layer of
+/// query cells at a time from the voxels of the layers within reach (voxels come sorted by
+/// cell, z major), so that the set-up holds one layer's duplicates at a time, not all of them.
 fn query_cells(voxels: &[Voxel], grid: Grid, offsets: &[(IVec3, i32)]) -> Vec<u64> {
-    let mut keys: Vec<u64> = voxels
-        .par_chunks(256)
-        .flat_map_iter(|chunk| {
-            let mut set = FxHashSet::default();
-            for v in chunk {
-                let cell = v.cell(grid.cell_size);
-                set.extend(offsets.iter().filter_map(|&(o, _)| cell_key(cell + o)));
-            }
-            set.into_iter()
+    let cells: Vec<IVec3> = voxels.iter().map(|v| v.cell(grid.cell_size)).collect();
+    let (Some(first), Some(last)) = (cells.first(), cells.last()) else {
+        return Vec::new();
+    };
+    let n = offsets.iter().map(|(o, _)| o.z.abs()).max().unwrap_or(0);
+    // offsets by their z, from -n to n
+    let mut by_z: Vec<Vec<IVec3>> = vec![Vec::new(); 2 * n as usize + 1];
+    for &(o, _) in offsets {
+        by_z[(o.z + n) as usize].push(o);
+    }
+    let layers: Vec<Vec<u64>> = (first.z - n..=last.z + n)
+        .into_par_iter()
+        .map(|z| {
+            let from = cells.partition_point(|c| c.z < z - n);
+            let to = cells.partition_point(|c| c.z <= z + n);
+            let mut keys: Vec<u64> = cells[from..to]
+                .iter()
+                .flat_map(|&c| {
+                    by_z[(z - c.z + n) as usize]
+                        .iter()
+                        .filter_map(move |&o| cell_key(c + o))
+                })
+                .collect();
+            keys.sort_unstable();
+            keys.dedup();
+            keys.shrink_to_fit();
+            keys
         })
         .collect();
-    keys.par_sort_unstable();
-    keys.dedup();
+    let mut keys = Vec::with_capacity(layers.iter().map(Vec::len).sum());
+    for layer in layers {
+        keys.extend_from_slice(&layer);
+    }
     keys
 }
 
