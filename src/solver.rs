@@ -56,10 +56,12 @@ pub struct Solver {
 impl Solver {
     pub fn new(
         params: Params,
-        particles: Particles,
+        mut particles: Particles,
         walls: Vec<Wall>,
         pressure_solver: Box<dyn PressureSolver>,
     ) -> Self {
+        // the fill pushed particle by particle: up to half of each array is growth slack
+        particles.shrink_to_fit();
         let poses = walls.iter().map(|w| w.pose(0.0)).collect();
         Self {
             kernels: Kernels::new(params.h),

@@ -34,6 +34,16 @@ impl Particles {
             + self.id.capacity() * size_of::<u32>()
     }
 
+    /// Frees the arrays' unused capacity (the growth slack of the pushes that filled them).
+    pub fn shrink_to_fit(&mut self) {
+        self.pos.shrink_to_fit();
+        self.vel.shrink_to_fit();
+        self.acc.shrink_to_fit();
+        self.rho.shrink_to_fit();
+        self.pressure.shrink_to_fit();
+        self.id.shrink_to_fit();
+    }
+
     /// The id the next [`Particles::push`] hands out.
     pub fn next_id(&self) -> u32 {
         self.next_id.max(self.id.len() as u32)
