@@ -7,6 +7,7 @@
 use glam::DVec3;
 
 use crate::scene::{Auto, Scene};
+use crate::sph::params::SolverKind;
 use crate::sph::resolution::Resolution;
 use crate::wall::TriMesh;
 
@@ -16,12 +17,15 @@ pub const MAX_PARTICLES: f64 = 2e8;
 pub const MAX_VOXELS: f64 = 2e8;
 /// Most frames a run may write (`duration x frame_rate + 1`).
 pub const MAX_FRAMES: f64 = 1e5;
-/// Bytes per fluid particle: docs/performance.md measured 773 bytes of peak RSS per particle
-/// at 1M particles with set-up, of which 224 were the tank's voxels; about 550 for the fluid.
-pub const BYTES_PER_PARTICLE: f64 = 600.0;
+/// Bytes per fluid particle with WCSPH: docs/performance.md measured 270 bytes of peak RSS per
+/// particle at 1M particles, of which 73 were the tank's voxels; about 200 for the fluid.
+pub const BYTES_PER_PARTICLE: f64 = 250.0;
+/// Bytes per fluid particle with DFSPH, whose cached neighbour pairs dominate:
+/// docs/performance.md measured 1,123 bytes of peak RSS per particle at 1M particles.
+pub const BYTES_PER_DFSPH_PARTICLE: f64 = 1200.0;
 /// Bytes per voxel at the default voxel size (reach (h + a) / a = 3): docs/performance.md,
-/// 224 MB for 594,012 voxels (377 bytes); the candidate lists grow with the reach in voxels.
-pub const BYTES_PER_VOXEL: f64 = 400.0;
+/// 73 MB for 594,012 voxels (123 bytes); the candidate lists grow with the reach in voxels.
+pub const BYTES_PER_VOXEL: f64 = 150.0;
 /// Cells a surface of area A overlaps on a grid of size a, per A / a^2: 1 for a face on a grid
 /// plane, up to about sqrt(3) plus the cells the surface grazes for a diagonal one.
 const SHELL_FACTOR: f64 = 3.0;
@@ -53,6 +57,8 @@ pub struct SizeEstimate {
     pub frames: f64,
     /// Bytes of memory the run needs, about.
     pub bytes: f64,
+    /// Bytes charged per fluid particle for the scene's pressure solver.
+    pub bytes_per_particle: f64,
 }
 
 impl SizeEstimate {
@@ -81,6 +87,10 @@ impl SizeEstimate {
                 disk * (e.speed / s * active).ceil().max(1.0)
             })
             .collect();
+        let bytes_per_particle = match scene.simulation.solver {
+            SolverKind::Wcsph => BYTES_PER_PARTICLE,
+            SolverKind::Dfsph => BYTES_PER_DFSPH_PARTICLE,
+        };
         let reach = res.h;
         let (wall_voxels, wall_bytes): (Vec<f64>, Vec<f64>) = walls
             .iter()
@@ -103,8 +113,9 @@ impl SizeEstimate {
             wall_bytes,
             frames,
             bytes: 0.0,
+            bytes_per_particle,
         };
-        est.bytes = est.particles() * BYTES_PER_PARTICLE + est.wall_bytes.iter().sum::<f64>();
+        est.bytes = est.particles() * bytes_per_particle + est.wall_bytes.iter().sum::<f64>();
         est
     }
 
@@ -161,7 +172,7 @@ impl SizeEstimate {
         }
         if let Some(avail) = available {
             if above(self.bytes, avail) {
-                let fluid = particles * BYTES_PER_PARTICLE;
+                let fluid = particles * self.bytes_per_particle;
                 let (walls_bytes, worst) = self.wall_bytes.iter().zip(walls).fold(
                     (0.0, None),
                     |(sum, worst): (f64, Option<(f64, usize)>), (&b, w)| {
@@ -181,10 +192,11 @@ impl SizeEstimate {
                     ),
                 };
                 return Err(format!(
-                    "the scene would need about {} of memory ({} fluid particles x {BYTES_PER_PARTICLE} \
-                     bytes, walls {}), more than the {} available (MemAvailable): raise {key}",
+                    "the scene would need about {} of memory ({} fluid particles x {} bytes, \
+                     walls {}), more than the {} available (MemAvailable): raise {key}",
                     bytes(self.bytes),
                     sci(particles),
+                    self.bytes_per_particle,
                     bytes(walls_bytes),
                     bytes(avail)
                 ));
