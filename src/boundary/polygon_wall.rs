@@ -59,7 +59,7 @@ impl PolygonWall {
         let exact = density == WallDensity::Exact && boundary.kind() != WallKind::Shell;
         PolygonWall {
             reach: ReachMap::new(
-                boundary.voxels().iter().map(|v| v.centre),
+                boundary.voxels().iter().map(|v| v.centre()),
                 boundary.reach() as f32,
             ),
             planes: Vec::new(),
