@@ -17,37 +17,50 @@ use crate::wall::reach::ReachMap;
 use crate::wall::solid_integral::solid_integral;
 use crate::wall::{weights, DiscreteBoundary, WallKind, WallWeights};
 
-/// What one particle sees of the wall this step. `d = INFINITY` when out of reach. For
-/// two-sided shell planes `d >= 0` and `normal` already points to the particle's side;
-/// `normal` and `weights.density_grad` are in the world frame.
+/// What one particle in reach sees of the wall this step. For two-sided shell planes `d >= 0`
+/// and `normal` already points to the particle's side; `normal` and `weights.density_grad` are
+/// in the world frame.
 #[derive(Clone, Copy, Debug)]
 struct PlaneSample {
+    /// `INFINITY` when no voxel is within reach after all.
     d: f32,
     normal: Vec3A,
     /// The plane fills a concave edge or corner ([`crate::wall::Voxel::fills`]).
     fills: bool,
     /// The nearest plane's weights, or those blended over the voxel grid; 0 out of reach.
     weights: WallWeights,
+    /// A moving wall's velocity at the F_v centroid ((M7)); 0 for a static wall.
+    wall_velocity: Vec3A,
 }
 
-impl Default for PlaneSample {
-    fn default() -> Self {
-        PlaneSample {
-            d: f32::INFINITY,
-            normal: Vec3A::ZERO,
-            fills: false,
-            weights: WallWeights::default(),
-        }
-    }
-}
+/// What a particle out of every voxel's reach sees: no plane, no weights.
+const NO_PLANE: PlaneSample = PlaneSample {
+    d: f32::INFINITY,
+    normal: Vec3A::ZERO,
+    fills: false,
+    weights: WallWeights {
+        density: 0.0,
+        density_grad: Vec3A::ZERO,
+        moment: 0.0,
+    },
+    wall_velocity: Vec3A::ZERO,
+};
 
-/// The per-particle planes of one reconstructed wall.
+/// Marks a particle in [`PolygonWall::slot`] that is out of every voxel's reach.
+const OUT_OF_REACH: u32 = u32::MAX;
+
+/// The per-particle planes of one reconstructed wall, kept for the particles within reach of
+/// a voxel only (most are not: 6 % of the 1M bench's).
 pub struct PolygonWall {
-    /// Where a particle may be within reach of a voxel (most are not).
+    /// Where a particle may be within reach of a voxel.
     reach: ReachMap,
-    planes: Vec<PlaneSample>,
-    /// Per particle, the wall's velocity at the F_v centroid (moving walls only).
-    wall_velocity: Vec<Vec3A>,
+    /// Per particle, the index of its sample in `samples`, or [`OUT_OF_REACH`].
+    slot: Vec<u32>,
+    /// The particles within reach, in index order, and their samples.
+    in_reach: Vec<u32>,
+    samples: Vec<PlaneSample>,
+    /// The wall moved this step (its samples carry the wall's velocity).
+    moving: bool,
     /// The faces within h per cell, for `wall_density = "exact"` on a closed wall (a shell has
     /// no solid to integrate).
     near_faces: Option<NearFaces>,
@@ -62,9 +75,19 @@ impl PolygonWall {
                 boundary.voxels().iter().map(|v| v.centre()),
                 boundary.reach() as f32,
             ),
-            planes: Vec::new(),
-            wall_velocity: Vec::new(),
+            slot: Vec::new(),
+            in_reach: Vec::new(),
+            samples: Vec::new(),
+            moving: false,
             near_faces: exact.then(|| NearFaces::build(boundary.mesh(), h)),
+        }
+    }
+
+    /// Particle `i`'s sample ([`NO_PLANE`] out of reach).
+    fn plane(&self, i: usize) -> &PlaneSample {
+        match self.slot[i] {
+            OUT_OF_REACH => &NO_PLANE,
+            k => &self.samples[k as usize],
         }
     }
 }
@@ -126,7 +149,7 @@ fn sample_plane(
     params: &Params,
 ) -> PlaneSample {
     let Some(w) = boundary.query(p) else {
-        return PlaneSample::default();
+        return NO_PLANE;
     };
     let (d, normal, fills) = if w.two_sided && w.d < 0.0 {
         (-w.d, -w.normal, false)
@@ -145,6 +168,7 @@ fn sample_plane(
         normal,
         fills,
         weights,
+        wall_velocity: Vec3A::ZERO,
     }
 }
 
@@ -156,43 +180,47 @@ impl BoundaryModel for PolygonWall {
         pose: Option<&WallPose>,
         params: &Params,
     ) {
-        let n = pos.len();
-        self.planes.resize(n, PlaneSample::default());
         let (reach, near) = (&self.reach, self.near_faces.as_ref());
-        // p in the body frame; most particles are out of every voxel's reach
-        let sample = |p: Vec3A| {
-            if reach.may_reach(p) {
-                sample_plane(boundary, near, p, params)
-            } else {
-                PlaneSample::default()
-            }
-        };
-        let Some(pose) = pose else {
-            self.wall_velocity.clear();
-            self.planes
-                .par_iter_mut()
-                .zip(pos.par_iter())
-                .with_min_len(512)
-                .for_each(|(plane, &p)| *plane = sample(p));
-            return;
-        };
-        let h = params.h;
-        self.wall_velocity.resize(n, Vec3A::ZERO);
-        self.planes
+        let body = |p: Vec3A| pose.map_or(p, |pose| pose.to_body(p));
+        self.slot.resize(pos.len(), OUT_OF_REACH);
+        self.slot
             .par_iter_mut()
-            .zip(self.wall_velocity.par_iter_mut())
             .zip(pos.par_iter())
             .with_min_len(512)
-            .for_each(|((plane, vw), &p)| {
-                *plane = sample(pose.to_body(p));
-                plane.normal = pose.rotate(plane.normal);
-                plane.weights.density_grad = pose.rotate(plane.weights.density_grad);
-                if plane.d.is_finite() {
-                    // (M7): at the F_v-weighted centroid of the wall half-space
-                    let depth = h * weights::viscosity_centroid_depth(plane.d / h);
-                    *vw = pose.velocity_at(p - plane.normal * depth);
+            .for_each(|(slot, &p)| {
+                *slot = if reach.may_reach(body(p)) {
+                    0
+                } else {
+                    OUT_OF_REACH
                 }
             });
+        self.in_reach.clear();
+        for (i, slot) in self.slot.iter_mut().enumerate() {
+            if *slot != OUT_OF_REACH {
+                *slot = self.in_reach.len() as u32;
+                self.in_reach.push(i as u32);
+            }
+        }
+        self.moving = pose.is_some();
+        let h = params.h;
+        let sample = |i: &u32| {
+            let p = pos[*i as usize];
+            let Some(pose) = pose else {
+                return sample_plane(boundary, near, p, params);
+            };
+            let mut plane = sample_plane(boundary, near, pose.to_body(p), params);
+            plane.normal = pose.rotate(plane.normal);
+            plane.weights.density_grad = pose.rotate(plane.weights.density_grad);
+            if plane.d.is_finite() {
+                // (M7): at the F_v-weighted centroid of the wall half-space
+                let depth = h * weights::viscosity_centroid_depth(plane.d / h);
+                plane.wall_velocity = pose.velocity_at(p - plane.normal * depth);
+            }
+            plane
+        };
+        self.samples.clear();
+        self.samples
+            .par_extend(self.in_reach.par_iter().with_min_len(64).map(sample));
     }
 
     fn add_density(
@@ -203,7 +231,7 @@ impl BoundaryModel for PolygonWall {
         rho: &mut f32,
         moment: &mut f32,
     ) {
-        let w = &self.planes[i].weights;
+        let w = &self.plane(i).weights;
         *rho += w.density;
         *moment += w.moment;
     }
@@ -211,13 +239,18 @@ impl BoundaryModel for PolygonWall {
     /// The density weight's gradient (the blended (M6) or the one plane's), and the wall's
     /// velocity at the F_v centroid ((M7)) for a moving wall.
     fn density_gradient(&self, i: usize, _x: Vec3A, _ctx: &WallContext) -> (Vec3A, f32) {
-        let grad = self.planes[i].weights.density_grad;
-        let moving = self.wall_velocity.get(i).map_or(0.0, |&vw| grad.dot(vw));
+        let plane = self.plane(i);
+        let grad = plane.weights.density_grad;
+        let moving = if self.moving {
+            grad.dot(plane.wall_velocity)
+        } else {
+            0.0
+        };
         (grad, moving)
     }
 
     fn add_acceleration(&self, i: usize, fluid: &FluidParticle, ctx: &WallContext, a: &mut Vec3A) {
-        let plane = &self.planes[i];
+        let plane = self.plane(i);
         let prm = ctx.params;
         let (h, mu) = (prm.h, prm.mu);
         let d = plane.d;
@@ -231,7 +264,11 @@ impl BoundaryModel for PolygonWall {
             PressureTerms::Spec => n * (p * weights::pressure(alpha, h) / rho),
         };
         // v_wall - v_i (v_wall = 0 for a static wall)
-        let rel = self.wall_velocity.get(i).map_or(-v, |&vw| vw - v);
+        let rel = if self.moving {
+            plane.wall_velocity - v
+        } else {
+            -v
+        };
         let rel = match ctx.slip {
             Slip::NoSlip => rel,
             Slip::FreeSlip => n * rel.dot(n),
@@ -240,7 +277,7 @@ impl BoundaryModel for PolygonWall {
     }
 
     fn guard_plane(&self, i: usize) -> GuardPlane {
-        let plane = &self.planes[i];
+        let plane = self.plane(i);
         if plane.d.is_finite() {
             GuardPlane::Seen {
                 d: plane.d,
@@ -269,8 +306,8 @@ impl BoundaryModel for PolygonWall {
     }
 
     fn heap_bytes(&self) -> usize {
-        self.planes.capacity() * std::mem::size_of::<PlaneSample>()
-            + self.wall_velocity.capacity() * std::mem::size_of::<Vec3A>()
+        self.samples.capacity() * std::mem::size_of::<PlaneSample>()
+            + (self.slot.capacity() + self.in_reach.capacity()) * std::mem::size_of::<u32>()
             + self.near_faces.as_ref().map_or(0, NearFaces::heap_bytes)
     }
 }
