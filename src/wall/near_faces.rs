@@ -46,6 +46,7 @@ impl NearFaces {
         let mut pairs: Vec<(u64, u32)> = Vec::new();
         for t in 0..mesh.triangles.len() as u32 {
             let tri = mesh.corners(t);
+            let normal = mesh.triangle_normal(t);
             let lo = tri.iter().fold(DVec3::MAX, |a, &b| a.min(b)) - range;
             let hi = tri.iter().fold(DVec3::MIN, |a, &b| a.max(b)) + range;
             let (lo, hi) = (cell_of(lo, cell_size), cell_of(hi, cell_size));
@@ -54,7 +55,11 @@ impl NearFaces {
                     for x in lo.x..=hi.x {
                         let cell = IVec3::new(x, y, z);
                         let centre = (cell.as_dvec3() + 0.5) * cell_size;
-                        if point_triangle_distance_squared(centre, &tri) <= range * range {
+                        // the plane's distance first: a tilted triangle's box is mostly far
+                        let near_plane = (centre - tri[0]).dot(normal).abs() <= range;
+                        if near_plane
+                            && point_triangle_distance_squared(centre, &tri) <= range * range
+                        {
                             pairs.extend(cell_key(cell).map(|key| (key, t)));
                         }
                     }
