@@ -8,7 +8,7 @@ use super::mesh::{MeshError, TriMesh};
 use super::nearest::{CandidateLists, NearestVoxel};
 use super::topology::Topology;
 use super::voxelizer::{cell_key, voxelize, Grid, Voxel, Voxelization, CELL_LIMIT, FEATURE_LIMIT};
-use super::{map_bytes, vec_bytes, WallKind, WallSample};
+use super::{vec_bytes, WallKind, WallSample};
 
 /// A wall mesh turned into voxels with planes, in the mesh's own (body) frame.
 #[derive(Clone, Debug)]
@@ -19,7 +19,6 @@ pub struct DiscreteBoundary {
     pub(super) grid: Grid,
     pub(super) reach: f64,
     pub(super) voxelization: Voxelization,
-    pub(super) voxel_of_cell: FxHashMap<u64, u32>,
     pub(super) candidates: CandidateLists,
     /// Closed bounds of all voxels: crossing segments are clipped to them.
     pub(super) voxel_bounds: (DVec3, DVec3),
@@ -96,7 +95,6 @@ impl DiscreteBoundary {
             grid,
             reach,
             voxelization,
-            voxel_of_cell,
             candidates,
             voxel_bounds,
         })
@@ -129,6 +127,12 @@ impl DiscreteBoundary {
     /// All voxels, sorted by cell (z, then y, then x).
     pub fn voxels(&self) -> &[Voxel] {
         &self.voxelization.voxels
+    }
+
+    /// The voxel whose cell is `cell`, if any.
+    pub(super) fn voxel_in_cell(&self, cell: IVec3) -> Option<u32> {
+        self.candidates
+            .voxel_in_cell(&self.voxelization.voxels, cell, self.grid.cell_size)
     }
 
     /// Triangles overlapping voxel `j`.
@@ -185,7 +189,6 @@ impl DiscreteBoundary {
         vec_bytes(&v.voxels)
             + vec_bytes(&v.triangle_offsets)
             + vec_bytes(&v.triangles)
-            + map_bytes(&self.voxel_of_cell)
             + self.candidates.heap_bytes()
     }
 }

@@ -8,7 +8,7 @@ use glam::{DVec3, IVec3, Vec3A};
 
 use super::boundary::DiscreteBoundary;
 use super::geometry::{clip_segment, closest_point_on_triangle, segment_enters_triangle};
-use super::voxelizer::{cell_key, Grid};
+use super::voxelizer::Grid;
 use super::{Crossing, WallKind};
 
 impl DiscreteBoundary {
@@ -25,9 +25,8 @@ impl DiscreteBoundary {
         for z in lo.z..=hi.z {
             for y in lo.y..=hi.y {
                 for cx in lo.x..=hi.x {
-                    let voxel =
-                        cell_key(IVec3::new(cx, y, z)).and_then(|k| self.voxel_of_cell.get(&k));
-                    for &t in voxel.map_or(&[][..], |&v| self.voxel_triangles(v)) {
+                    let voxel = self.voxel_in_cell(IVec3::new(cx, y, z));
+                    for &t in voxel.map_or(&[][..], |v| self.voxel_triangles(v)) {
                         let q = closest_point_on_triangle(x, &self.mesh.corners(t));
                         let d2 = x.distance_squared(q);
                         if best.is_none_or(|(b, _)| d2 < b) {
@@ -65,8 +64,8 @@ impl DiscreteBoundary {
             if best.is_some_and(|(t, _)| t < t_enter) {
                 return ControlFlow::Break(());
             }
-            let voxel = cell_key(cell).and_then(|key| self.voxel_of_cell.get(&key));
-            for &triangle in voxel.map_or(&[][..], |&v| self.voxel_triangles(v)) {
+            let voxel = self.voxel_in_cell(cell);
+            for &triangle in voxel.map_or(&[][..], |v| self.voxel_triangles(v)) {
                 let corners = self.mesh.corners(triangle);
                 let Some(t) = segment_enters_triangle(a, direction, &corners, two_sided) else {
                     continue;

@@ -207,6 +207,19 @@ impl CandidateLists {
             .sum()
     }
 
+    /// The voxel of `cell` itself, if it has one: a list's candidates come nearest first, so a
+    /// cell that is a voxel lists that voxel first (every voxel's cell is within reach).
+    pub(super) fn voxel_in_cell(
+        &self,
+        voxels: &[Voxel],
+        cell: IVec3,
+        cell_size: f64,
+    ) -> Option<u32> {
+        let first = self.heads[self.list_of_cell.get(cell)? as usize].first;
+        let voxel = voxels.get(first as usize)?;
+        (voxel.cell(cell_size) == cell).then_some(first)
+    }
+
     /// Number of distinct patterns the lists share.
     pub(super) fn pattern_count(&self) -> usize {
         self.pattern_starts.len() - 1
