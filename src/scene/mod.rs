@@ -482,6 +482,14 @@ mod tests {
             .validate()
             .unwrap_err()
             .contains("simulation.particle_radius"));
+        // a radius beyond single precision's cells (the fuzz found 1e300 exhausting memory)
+        let s =
+            Scene::from_toml(&format!("{MINIMAL}[simulation]\nparticle_radius = 1e300\n")).unwrap();
+        let e = s.validate().unwrap_err();
+        assert!(
+            e.contains("simulation.particle_radius") && e.contains("at most"),
+            "{e}"
+        );
         let s = Scene::from_toml(&format!("{MINIMAL}[[wall]]\nk = 0.5\n")).unwrap();
         assert!(s.validate().unwrap_err().contains("wall[0]"));
         let e = Scene::from_toml(&format!("{MINIMAL}[fluid]\nspeed_of_sound = \"fast\"\n"))

@@ -3,11 +3,21 @@
 
 use super::*;
 
+/// Largest particle radius (m) a scene may ask for.
+const MAX_PARTICLE_RADIUS: f64 = 1e6;
+
 impl Scene {
     /// Checks values that the types alone do not: signs, ranges, finiteness, one shape per wall.
     pub fn validate(&self) -> Result<(), String> {
         let s = &self.simulation;
         positive("simulation.particle_radius", s.particle_radius)?;
+        // positions are single precision: cells and voxel centres must stay far inside f32
+        if s.particle_radius > MAX_PARTICLE_RADIUS {
+            return Err(format!(
+                "simulation.particle_radius must be at most {MAX_PARTICLE_RADIUS:e} m, got {:e}",
+                s.particle_radius
+            ));
+        }
         non_negative("simulation.duration", s.duration)?;
         positive("simulation.frame_rate", s.frame_rate)?;
         finite3("simulation.gravity", s.gravity)?;

@@ -193,6 +193,9 @@ impl DiscreteBoundary {
     }
 }
 
+/// Largest voxel size and reach (m): far inside single precision.
+const MAX_VOXEL_SIZE: f64 = 1e12;
+
 /// Voxel size, k and reach must be usable numbers.
 fn check_parameters(voxel_size: f64, k: f64, reach: f64, label: &str) -> Result<(), MeshError> {
     let invalid = |message: String| {
@@ -203,6 +206,12 @@ fn check_parameters(voxel_size: f64, k: f64, reach: f64, label: &str) -> Result<
     };
     if !(voxel_size.is_finite() && voxel_size > 0.0) {
         return invalid(format!("voxel size {voxel_size} must be positive"));
+    }
+    // voxel centres are single precision, and the search radius grows with their cells'
+    if voxel_size > MAX_VOXEL_SIZE || reach > MAX_VOXEL_SIZE {
+        return invalid(format!(
+            "voxel size {voxel_size} and reach {reach} must be at most {MAX_VOXEL_SIZE:e} m"
+        ));
     }
     if !(k.is_finite() && (0.0..1.0).contains(&k)) {
         return invalid(format!("k = {k} must lie in [0, 1)"));
