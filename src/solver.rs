@@ -100,6 +100,17 @@ impl Solver {
     }
 
     /// The no-penetration guard over the step from `old_pos` to the current positions.
+    /// Keeps the start positions for the guard, moves the particles by `step`, then guards
+    /// them; timed as the `integration` stage.
+    fn move_and_guard(&mut self, dt: f32, step: impl FnOnce(&mut Particles)) {
+        let t0 = Instant::now();
+        self.old_pos.clear();
+        self.old_pos.extend_from_slice(&self.particles.pos);
+        step(&mut self.particles);
+        self.guard_step(dt);
+        self.timings.integration += t0.elapsed().as_secs_f64();
+    }
+
     fn guard_step(&mut self, dt: f32) {
         let new_poses: Vec<Option<WallPose>> = self
             .walls
@@ -267,36 +278,28 @@ impl StepStages for Solver {
     }
     /// Stage `integration`: symplectic Euler, then the no-penetration guard of SPEC sec. 8.
     fn integrate(&mut self, dt: f32) {
-        let t0 = Instant::now();
-        let part = &mut self.particles;
-        self.old_pos.clear();
-        self.old_pos.extend_from_slice(&part.pos);
-        part.vel
-            .par_iter_mut()
-            .zip(part.pos.par_iter_mut())
-            .zip(part.acc.par_iter())
-            .with_min_len(1024)
-            .for_each(|((v, x), a)| {
-                *v += *a * dt;
-                *x += *v * dt;
-            });
-        self.guard_step(dt);
-        self.timings.integration += t0.elapsed().as_secs_f64();
+        self.move_and_guard(dt, |part| {
+            part.vel
+                .par_iter_mut()
+                .zip(part.pos.par_iter_mut())
+                .zip(part.acc.par_iter())
+                .with_min_len(1024)
+                .for_each(|((v, x), a)| {
+                    *v += *a * dt;
+                    *x += *v * dt;
+                });
+        });
     }
     /// Stage `integration` for a solver that updated the velocities itself: x += v dt, then
     /// the guard.
     fn advance_positions(&mut self, dt: f32) {
-        let t0 = Instant::now();
-        let part = &mut self.particles;
-        self.old_pos.clear();
-        self.old_pos.extend_from_slice(&part.pos);
-        part.pos
-            .par_iter_mut()
-            .zip(part.vel.par_iter())
-            .with_min_len(1024)
-            .for_each(|(x, v)| *x += *v * dt);
-        self.guard_step(dt);
-        self.timings.integration += t0.elapsed().as_secs_f64();
+        self.move_and_guard(dt, |part| {
+            part.pos
+                .par_iter_mut()
+                .zip(part.vel.par_iter())
+                .with_min_len(1024)
+                .for_each(|(x, v)| *x += *v * dt);
+        });
     }
 
     fn particles_mut(&mut self) -> &mut Particles {

@@ -50,7 +50,7 @@ const NO_PLANE: PlaneSample = PlaneSample {
 const OUT_OF_REACH: u32 = u32::MAX;
 
 /// The per-particle planes of one reconstructed wall, kept for the particles within reach of
-/// a voxel only (most are not: 6 % of the 1M bench's).
+/// a voxel only (most particles are not).
 pub struct PolygonWall {
     /// Where a particle may be within reach of a voxel.
     reach: ReachMap,
