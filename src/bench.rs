@@ -132,7 +132,7 @@ fn reset_peak_rss() -> bool {
 
 /// CPU seconds (user + system) this process has used, from /proc/self/stat (0 where
 /// unavailable). Clock ticks are 1/100 s on Linux.
-fn cpu_seconds() -> f64 {
+pub(crate) fn cpu_seconds() -> f64 {
     let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
     // fields after the parenthesised command name; utime and stime are fields 14 and 15
     let after = stat.rsplit_once(')').map_or("", |(_, rest)| rest);
@@ -143,6 +143,14 @@ fn cpu_seconds() -> f64 {
         .filter_map(|t| t.parse().ok())
         .collect();
     ticks.iter().sum::<f64>() / 100.0
+}
+
+/// /proc/loadavg (the machine may be shared); empty where unavailable.
+pub(crate) fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .unwrap_or_default()
+        .trim()
+        .to_string()
 }
 
 pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
@@ -213,10 +221,7 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
         wall_bytes,
         wall_bytes_per_voxel: wall_bytes as f64 / wall_voxels.max(1) as f64,
         wall_candidate_patterns: walls.iter().map(|w| w.boundary.candidate_patterns()).sum(),
-        load_average: std::fs::read_to_string("/proc/loadavg")
-            .unwrap_or_default()
-            .trim()
-            .to_string(),
+        load_average: load_average(),
     })
 }
 

@@ -3,14 +3,15 @@
 //! Where things are:
 //! - `sph`: the SPH core (kernels, neighbour search, particles, resolution, parameters,
 //!   equation of state, time-step limits, phase timings);
-//! - `pressure`: the pressure solvers behind one trait (`wcsph`);
+//! - `pressure`: the pressure solvers behind one trait (`wcsph`, `dfsph`);
 //! - `boundary`: the walls as the solver sees them: the `Wall` type, the boundary-model trait
 //!   with the reconstructed polygon wall and the particle wall (Akinci 2012), the guard;
 //! - `wall`: wall geometry (meshes, topology, voxelizer, planes, discrete boundary, weights);
 //! - `solver`: one step as named, timed stages; `motion`: rigid wall motion;
 //! - `scene` (scene files) and `world` (scene -> simulation, emitters);
 //! - `run` (time loop and progress), `output` (frames, walls, summary);
-//! - `render` (PNG pictures, plots), `experiment` (wall-model comparisons), `bench`.
+//! - `render` (PNG pictures, plots), `experiment` (wall-model comparisons), `bench` (speed and
+//!   memory per step) and `time_to_solution` (wall time to a second of the dam break).
 pub mod bench;
 pub mod boundary;
 pub mod experiment;
@@ -22,5 +23,6 @@ pub mod run;
 pub mod scene;
 pub mod solver;
 pub mod sph;
+pub mod time_to_solution;
 pub mod wall;
 pub mod world;

@@ -19,6 +19,8 @@ use polywall::output::up_axis::UpAxis;
 use polywall::render::{render_run_as, FluidStyle, FrameSelection, View};
 use polywall::run::{run, RunOptions};
 use polywall::scene::Scene;
+use polywall::sph::params::SolverKind;
+use polywall::time_to_solution::{run_time_to_solution, TimeToSolutionOptions};
 use polywall::world::Simulation;
 
 #[derive(Parser)]
@@ -61,7 +63,8 @@ enum Command {
     /// Simulate a scene: writes DIR/frames/frame_NNNNN.ply (and the other formats of
     /// [output]), DIR/walls.json, DIR/summary.json and DIR/run.json.
     Run(RunArgs),
-    /// Time the peer's dam break (tank 4 x 3 x 1.5 m, WCSPH, fixed dt) after warm-up steps.
+    /// Time the peer's dam break (tank 4 x 3 x 1.5 m, WCSPH, fixed dt) after warm-up steps, or
+    /// with --time-to-solution run it for --duration seconds with CFL steps.
     Bench {
         /// Fluid particles (the nearest cube n^3; 27,000 is the peer's r = 0.02 m case).
         #[arg(long, default_value_t = 27_000)]
@@ -81,6 +84,19 @@ enum Command {
         /// Print the report as one JSON object.
         #[arg(long)]
         json: bool,
+        /// Run --duration simulated seconds with CFL steps and report wall time, steps, solver
+        /// iterations, mean compression and max density error (--steps, --warmup, --dt unused).
+        #[arg(long)]
+        time_to_solution: bool,
+        /// With --time-to-solution: the pressure solver.
+        #[arg(long, value_enum, default_value = "dfsph")]
+        solver: SolverKind,
+        /// With --time-to-solution: simulated seconds.
+        #[arg(long, default_value_t = 1.0)]
+        duration: f64,
+        /// With --time-to-solution: CFL number (default: the solver's, docs/scene.md).
+        #[arg(long)]
+        cfl: Option<f64>,
     },
     /// Draw PNG pictures of a run's frames: DIR/render/<view>_NNNNN.png (default: the last frame).
     Render {
@@ -152,8 +168,26 @@ fn real_main() -> Result<ExitCode> {
             dt,
             threads,
             json,
+            time_to_solution,
+            solver,
+            duration,
+            cfl,
         } => {
             init_threads(threads)?;
+            if time_to_solution {
+                let report = run_time_to_solution(&TimeToSolutionOptions {
+                    particles,
+                    solver,
+                    duration,
+                    cfl,
+                })?;
+                if json {
+                    println!("{}", serde_json::to_string(&report)?);
+                } else {
+                    report.print();
+                }
+                return Ok(ExitCode::SUCCESS);
+            }
             let report = run_bench(&BenchOptions {
                 particles,
                 steps,

@@ -304,3 +304,53 @@ fn bench_reports_the_peer_dam_break_as_json() {
     assert_eq!(err.lines().count(), 1, "{err}");
     assert!(err.contains("--particles"), "{err}");
 }
+
+/// `polywall bench --time-to-solution` runs the dam break for `--duration` s with CFL steps: at
+/// most `max_time_step` (5 ms) each, DFSPH's solves making at least their minimum iterations
+/// (2 and 1), the mean compression no larger than the largest; WCSPH reports no iterations. A
+/// bad duration is one error line.
+#[test]
+fn bench_time_to_solution_reports_steps_iterations_and_accuracy() {
+    let run = |solver: &str| {
+        let out = polywall()
+            .args(["bench", "--time-to-solution", "--solver", solver])
+            .args([
+                "--particles",
+                "1000",
+                "--duration",
+                "0.05",
+                "--threads",
+                "1",
+                "--json",
+            ])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{stderr}");
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let dfsph = run("dfsph");
+    assert_eq!(dfsph["solver"], "dfsph");
+    assert_eq!(dfsph["particles"], 1000);
+    assert!(dfsph["steps"].as_u64().unwrap() >= 10, "{dfsph}");
+    assert!(dfsph["mean_density_iterations"].as_f64().unwrap() >= 2.0);
+    assert!(dfsph["mean_divergence_iterations"].as_f64().unwrap() >= 1.0);
+    let (mean, max) = (
+        dfsph["mean_compression"].as_f64().unwrap(),
+        dfsph["max_density_error"].as_f64().unwrap(),
+    );
+    assert!((0.0..=max).contains(&mean), "{dfsph}");
+    assert!(dfsph["cpu_seconds"].as_f64().unwrap() >= 0.0);
+    let wcsph = run("wcsph");
+    assert_eq!(wcsph["solver"], "wcsph");
+    assert_eq!(wcsph["mean_density_iterations"], 0.0);
+
+    let bad = polywall()
+        .args(["bench", "--time-to-solution", "--duration", "0"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("--duration"), "{err}");
+}

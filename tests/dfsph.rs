@@ -52,53 +52,6 @@ fn run_verbose(sim: &mut Simulation, t_end: f64, every: f64) {
     }
 }
 
-/// Measurement, not a check: runs the scene file `$SCENE` for its duration and prints wall
-/// time, steps, mean solver iterations, the time average over frames (60 Hz) of the mean
-/// compression, the largest compression and the guard's pushes per particle-step.
-#[test]
-#[ignore = "measurement: SCENE=bench/dam_break_27k_dfsph.toml cargo test --release --test dfsph measure -- --ignored --nocapture"]
-fn measure() {
-    let Ok(path) = std::env::var("SCENE") else {
-        return;
-    };
-    let scene = polywall::scene::Scene::load(std::path::Path::new(&path)).expect("scene");
-    let mut sim = Simulation::from_scene(&scene).expect("builds");
-    let duration = scene.simulation.duration;
-    let start = std::time::Instant::now();
-    let (mut frames, mut sum_mean, mut max_c, mut particle_steps) = (0u64, 0.0, 0.0f64, 0u64);
-    let mut next_frame = 0.0f64;
-    while sim.solver.time < duration - 1e-9 {
-        let target = next_frame.min(duration);
-        let dt = (target - sim.solver.time).max(1e-9) as f32;
-        particle_steps += sim.solver.particles.len() as u64;
-        sim.step(if target > sim.solver.time { dt } else { 1.0 });
-        if sim.solver.time >= next_frame - 1e-9 {
-            let (m, x) = compression(&sim);
-            sum_mean += m;
-            max_c = max_c.max(x);
-            frames += 1;
-            next_frame += 1.0 / 60.0;
-        }
-    }
-    let wall = start.elapsed().as_secs_f64();
-    let st = sim.solver.solve_stats().unwrap_or_default();
-    let steps = sim.solver.steps.max(1) as f64;
-    let g = sim.solver.guard_hits;
-    println!(
-        "{path}: {} particles, {wall:.1} s wall, {} steps, mean iterations {:.2} (density) {:.2} (divergence), mean compression {:.4} %, max density error {:.2} %, guard {} plane + {} crossing = {:.2e} per particle-step; phases {:?}",
-        sim.solver.particles.len(),
-        sim.solver.steps,
-        st.density_iterations as f64 / steps,
-        st.divergence_iterations as f64 / steps,
-        100.0 * sum_mean / frames.max(1) as f64,
-        100.0 * max_c,
-        g.plane,
-        g.crossing,
-        (g.plane + g.crossing) as f64 / particle_steps.max(1) as f64,
-        sim.solver.timings
-    );
-}
-
 /// The 0.32 m tank of tests/hydrostatic.rs, 0.2 m deep (2,560 particles), with DFSPH and
 /// `boundary` walls, settled for `settle` s.
 fn dfsph_tank(boundary: &str, settle: f64) -> Simulation {

@@ -32,13 +32,15 @@ pub enum WallDensity {
 }
 
 /// Which pressure solver runs the step (`[simulation] solver`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum SolverKind {
     /// Weakly compressible SPH with the Tait equation ([`crate::pressure::wcsph`]).
     #[default]
+    #[value(help = "weakly compressible SPH, Tait equation")]
     Wcsph,
     /// Divergence-free SPH, Bender & Koschier 2015/2017 ([`crate::pressure::dfsph`]).
+    #[value(help = "divergence-free SPH, Bender & Koschier 2015/2017")]
     Dfsph,
 }
 
