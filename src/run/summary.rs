@@ -39,6 +39,14 @@ pub struct Summary {
     pub guard_plane_corrections: u64,
     /// Motions stopped by the exact segment test against the mesh.
     pub guard_crossing_corrections: u64,
+    /// Both kinds of guard correction per particle-step: how often the fallback acted.
+    pub guard_corrections_per_particle_step: f64,
+    /// `wcsph` or `dfsph`.
+    pub pressure_solver: String,
+    /// DFSPH: mean iterations per step of the constant-density and the divergence-free solve
+    /// (absent for WCSPH).
+    pub mean_density_iterations: Option<f64>,
+    pub mean_divergence_iterations: Option<f64>,
     pub speed_of_sound: f64,
     /// Particle radius r and rest density rho0, so that `polywall surface` can rebuild the
     /// run's surfaces without its scene.
@@ -103,6 +111,9 @@ impl Summary {
         status: RunStatus,
     ) -> Self {
         let solver = &sim.solver;
+        let guard = solver.guard_hits.plane + solver.guard_hits.crossing;
+        let per_step = |total: u64| total as f64 / solver.steps.max(1) as f64;
+        let solve = solver.solve_stats();
         Summary {
             status,
             particles: solver.particles.len(),
@@ -118,6 +129,10 @@ impl Summary {
             particles_removed_outside_domain: sim.removed_outside,
             guard_plane_corrections: solver.guard_hits.plane,
             guard_crossing_corrections: solver.guard_hits.crossing,
+            guard_corrections_per_particle_step: guard as f64 / particle_steps.max(1) as f64,
+            pressure_solver: solver.pressure_solver_name().to_string(),
+            mean_density_iterations: solve.map(|s| per_step(s.density_iterations)),
+            mean_divergence_iterations: solve.map(|s| per_step(s.divergence_iterations)),
             speed_of_sound: solver.params.sound_speed as f64,
             particle_radius: sim.resolution.radius,
             rest_density: solver.params.rho0 as f64,
