@@ -6,6 +6,10 @@
 #   BH=1 bash bench/compare.sh            # peer boundary: 0 Akinci particles (default, its
 #                                         # fastest at 27k), 1 density map, 2 volume map (maps
 #                                         # take minutes to build on a first run)
+#   MODE=tts bash bench/compare.sh        # time to solution: 1 s of the dam break with CFL
+#                                         # steps, polywall DFSPH against the peer's DFSPH with
+#                                         # volume maps and boundary particles (BH_TTS="2 0");
+#                                         # TABLE_ONLY=1 reprints the table of the last runs
 #
 # The machine may be shared, so the two programs are run alternately (polywall, peer,
 # polywall, peer, ...) with the same warm-up and timed windows as the peer's run_all.sh, both
@@ -47,6 +51,61 @@ fi
 export OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 (cd "$PEERS/splishsplash" && "$PY" make_scenes.py >/dev/null)
 mkdir -p "$OUT"
+
+if [ "${MODE:-steps}" = tts ] && [ -z "${TABLE_ONLY:-}" ]; then
+  # 1 s with CFL steps: polywall bench --time-to-solution against the peer's `series` runs of
+  # its scenes db_<size>_dfsph_bh<B>_cfl (run_all.sh's ONLY=tts), alternated
+  BH="${BH_TTS:-2 0}"
+  for size in $SIZES; do
+    case "$size" in small) n=27000 ;; large) n=157464 ;; *) echo "unknown size $size" >&2; exit 1 ;; esac
+    for b in $BH; do
+      (cd "$PEERS/splishsplash" && OMP_NUM_THREADS=1 "$PY" sph_run.py prepare "db_${size}_dfsph_bh${b}_cfl" \
+        --out "$OUT/peer_prepare_${size}_bh$b.json" >/dev/null 2>&1) || { echo "peer prepare failed" >&2; exit 1; }
+    done
+    for thr in $THREADS; do
+      for round in $(seq 1 "$ROUNDS"); do
+        tag="${size}_t${thr}_r${round}"
+        echo "-- polywall tts $tag  load $(cut -d' ' -f1-3 /proc/loadavg)"
+        "$POLYWALL" bench --time-to-solution --particles "$n" --threads "$thr" --json >"$OUT/tts_polywall_$tag.json"
+        for b in $BH; do
+          echo "-- peer tts bh$b $tag  load $(cut -d' ' -f1-3 /proc/loadavg)"
+          (cd "$PEERS/splishsplash" && OMP_NUM_THREADS="$thr" "$PY" sph_run.py series \
+            "db_${size}_dfsph_bh${b}_cfl" --t-end 1.0 --out "$OUT/tts_peer_bh${b}_$tag.json" \
+            >"$OUT/tts_peer_bh${b}_$tag.log" 2>&1) || { echo "peer run failed: $OUT/tts_peer_bh${b}_$tag.log" >&2; exit 1; }
+        done
+      done
+    done
+  done
+fi
+if [ "${MODE:-steps}" = tts ]; then
+  BH="${BH_TTS:-2 0}"
+  "$PY" - "$OUT" "$SIZES" "$THREADS" "$ROUNDS" "$BH" <<'PYEOF'
+import json, sys
+out, sizes, threads, rounds, bhs = sys.argv[1], sys.argv[2].split(), sys.argv[3].split(), int(sys.argv[4]), sys.argv[5].split()
+name = {"0": "SPlisHSPlasH DFSPH + boundary particles", "1": "SPlisHSPlasH DFSPH + density maps", "2": "SPlisHSPlasH DFSPH + volume maps"}
+print("\nmean compression: time average of the mean max(rho/rho0 - 1, 0) (polywall: 60 Hz samples; peer: every 50 steps)")
+print("CPU s: polywall's process CPU time; the peer's wall time times the cores its process had (its load meter)")
+print("\n| size | threads | round | run | wall s | CPU s | steps | mean density iterations | mean compression | max density error | load |")
+print("|---|---|---|---|---|---|---|---|---|---|---|")
+for s in sizes:
+    for t in threads:
+        for r in range(1, rounds + 1):
+            tag = f"{s}_t{t}_r{r}"
+            o = json.load(open(f"{out}/tts_polywall_{tag}.json"))
+            print(f"| {s} ({o['particles']}) | {t} | {r} | polywall DFSPH | {o['wall_seconds']:.1f} | {o['cpu_seconds']:.1f} | {o['steps']} | {o['mean_density_iterations']:.2f} | "
+                  f"{100 * o['mean_compression']:.4f} % | {100 * o['max_density_error']:.2f} % | loadavg {o['load_average'].split()[0]} |")
+            for b in bhs:
+                p = json.load(open(f"{out}/tts_peer_bh{b}_{tag}.json"))
+                series = p["series_t_vmax_vrms_meanabsrhoerr_maxrhoerr_meancompression"]
+                mean_c = sum(x[5] for x in series) / len(series)
+                max_e = max(x[4] for x in series)
+                load = p.get("load") or {}
+                own = load.get("own_cores", float("nan"))
+                print(f"| {s} ({p.get('fluid_particles')}) | {t} | {r} | {name[b]} | {p['run_wall_s']:.1f} | {p['run_wall_s'] * own:.1f} | {p['steps_done']} | "
+                      f"{p.get('dfsph_iterations_mean', float('nan')):.2f} | {100 * mean_c:.4f} % | {100 * max_e:.2f} % | own cores {own:.2f}, others {load.get('foreign_cores', float('nan')):.2f} |")
+PYEOF
+  exit 0
+fi
 
 # size -> particles, dt, warm-up steps, timed steps (the peer's make_scenes.py / run_all.sh)
 params() {
