@@ -7,7 +7,9 @@
 //! (exact triangle-box voxelization, per-voxel feature choice), `boundary` (the discrete
 //! boundary and its eq. 15 query), `nearest` (the nearest-voxel search), `weights` (F_rho, F_v,
 //! F_p of sec. 3), `blend` (the weights a particle takes, blended over the voxel grid),
-//! `crossing` (exact mesh queries of the guard), `reach` (which particles may see a voxel).
+//! `crossing` (exact mesh queries of the guard), `reach` (which particles may see a voxel),
+//! `solid_integral` (the exact wall density), `near_faces` (the faces it sums per cell),
+//! `solid_union` (the union of overlapping solids it integrates over).
 
 pub mod blend;
 pub mod boundary;
@@ -21,6 +23,7 @@ pub mod nearest;
 pub mod planes;
 pub mod reach;
 pub mod solid_integral;
+pub mod solid_union;
 pub mod topology;
 pub mod voxelizer;
 pub mod weights;
