@@ -750,24 +750,26 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_wall_owns_its_solid_outside_the_earlier_walls() {
-        // a room (container) and a box poking through its floor, touching its ceiling
+    /// A static 4 x 4 x 2 room (a container) and `post`, united.
+    fn room_and(post: &TriMesh, moving: bool) -> Vec<WallSolid> {
         let mut room = cube([0.0; 3], [4.0, 4.0, 2.0]);
         room.invert();
+        let walls = [
+            Some(UnionWall {
+                mesh: &room,
+                moving: false,
+            }),
+            Some(UnionWall { mesh: post, moving }),
+        ];
+        unite(&walls, H)
+    }
+
+    #[test]
+    fn a_wall_owns_its_solid_outside_the_earlier_walls() {
+        // a box poking through the room's floor, touching its ceiling
         let post = cube([1.0, 1.0, -1.0], [2.0, 3.0, 2.0]);
         for moving in [false, true] {
-            let walls = [
-                Some(UnionWall {
-                    mesh: &room,
-                    moving: false,
-                }),
-                Some(UnionWall {
-                    mesh: &post,
-                    moving,
-                }),
-            ];
-            let solids = unite(&walls, H);
+            let solids = room_and(&post, moving);
             assert!(solids[0].surface.is_none() && solids[0].cut.is_none());
             let faces = if moving {
                 let mut patch = UnionPatch::default();
@@ -789,20 +791,8 @@ mod tests {
 
     #[test]
     fn a_moving_wall_is_clipped_in_its_body_frame() {
-        let mut room = cube([0.0; 3], [4.0, 4.0, 2.0]);
-        room.invert();
         let post = cube([-0.5, -1.0, -0.5], [0.5, 1.0, 0.5]);
-        let walls = [
-            Some(UnionWall {
-                mesh: &room,
-                moving: false,
-            }),
-            Some(UnionWall {
-                mesh: &post,
-                moving: true,
-            }),
-        ];
-        let solids = unite(&walls, H);
+        let solids = room_and(&post, true);
         assert!(solids[1].surface.is_none());
         let cut = solids[1].cut.as_ref().unwrap();
         let mut patch = UnionPatch::default();
