@@ -7,7 +7,7 @@
 //! pivot's displacement c. The velocity of the wall point at world position x' is then
 //! c'(t) + omega(t) x (x' - pivot - c(t)), the exact time derivative of the pose.
 
-use glam::{DQuat, DVec3, Quat, Vec3A};
+use glam::{DAffine3, DQuat, DVec3, Quat, Vec3A};
 
 /// How a wall moves.
 #[derive(Clone, Debug, PartialEq, Default)]
@@ -303,6 +303,19 @@ impl WallPose {
     #[inline]
     pub fn to_world(&self, p: Vec3A) -> Vec3A {
         self.rotation * p + self.translation
+    }
+
+    /// World position -> body frame in f64, for geometry that needs more than f32's precision
+    /// (the same pose as [`WallPose::to_body`]).
+    pub fn body_from_world(&self) -> DAffine3 {
+        let rotation = DQuat::from_xyzw(
+            self.rotation.x as f64,
+            self.rotation.y as f64,
+            self.rotation.z as f64,
+            self.rotation.w as f64,
+        )
+        .normalize();
+        DAffine3::from_rotation_translation(rotation, self.translation.as_dvec3()).inverse()
     }
 
     /// A body-frame direction in the world.

@@ -1,6 +1,7 @@
 //! The reconstructed wall's density weight at edges, vertices, wedges, a saddle, a thin plate
-//! and overlapping solids, against rho0 times the kernel's integral over the true solid by
-//! brute force (issue 14; docs/method.md (M15)-(M16)).
+//! and overlapping or touching solids (of one mesh, of two walls, one of them moving), against
+//! rho0 times the kernel's integral over the true solid (the union of the walls' solids) by
+//! brute force (issue 14; docs/method.md (M15)-(M17)).
 //!
 //! The reference casts rays from the particle in 40,000 quasi-uniform directions, intersects
 //! each with every triangle (Moller-Trumbore, written here), and integrates r^2 W(r) along the
@@ -13,10 +14,11 @@ mod common;
 
 use std::f64::consts::PI;
 
-use glam::{DVec3, Vec3A};
+use glam::{DAffine3, DQuat, DVec3, Vec3A};
 use polywall::boundary::polygon_wall::density_weights;
 use polywall::sph::params::{DfsphParams, Params, PressureTerms, WallDensity};
-use polywall::wall::near_faces::NearFaces;
+use polywall::wall::exact_solid::ExactSolid;
+use polywall::wall::solid_union::{unite, UnionPatch, UnionWall};
 use polywall::wall::{DiscreteBoundary, TriMesh, WallKind, DEFAULT_K};
 
 /// Support h (m); r = h / 4, voxels a = h / 2 (the scene defaults at r = 0.02).
@@ -165,30 +167,70 @@ fn reference_gradient(p: DVec3, solids: &[Solid]) -> DVec3 {
     }))
 }
 
-/// One wall as the simulation builds it.
+/// One wall as the simulation builds it, and for a moving wall its pose (body to world) and
+/// the patch the pose gives it.
 struct Built {
     boundary: DiscreteBoundary,
-    near: Option<NearFaces>,
+    exact: ExactSolid,
+    pose: Option<DAffine3>,
+    patch: UnionPatch,
 }
 
-fn build(mesh: &TriMesh, kind: WallKind) -> Built {
+/// One wall of a test: its mesh (body frame), kind, and pose if it moves.
+type Posed<'a> = (&'a TriMesh, WallKind, Option<DAffine3>);
+
+/// The walls as the simulation's set-up builds them: united ((M17)), moving ones at their pose.
+fn build(walls: &[Posed]) -> Vec<Built> {
     let a = H / 2.0;
-    let boundary = DiscreteBoundary::build(mesh, kind, a, DEFAULT_K, H + a, "test").unwrap();
-    let near = Some(NearFaces::build(boundary.mesh(), H));
-    Built { boundary, near }
+    let boundaries: Vec<DiscreteBoundary> = walls
+        .iter()
+        .map(|&(mesh, kind, _)| {
+            DiscreteBoundary::build(mesh, kind, a, DEFAULT_K, H + a, "test").unwrap()
+        })
+        .collect();
+    let united: Vec<Option<UnionWall>> = boundaries
+        .iter()
+        .zip(walls)
+        .map(|(b, w)| {
+            Some(UnionWall {
+                mesh: b.mesh(),
+                moving: w.2.is_some(),
+            })
+        })
+        .collect();
+    let solids = unite(&united, H);
+    boundaries
+        .into_iter()
+        .zip(solids)
+        .zip(walls)
+        .map(|((boundary, solid), w)| {
+            let exact = ExactSolid::new(boundary.mesh(), solid, H);
+            let mut patch = UnionPatch::default();
+            if let Some(pose) = w.2 {
+                exact.patch(&pose.inverse(), &mut patch);
+            }
+            Built {
+                boundary,
+                exact,
+                pose: w.2,
+                patch,
+            }
+        })
+        .collect()
 }
 
 /// The density weight and its gradient that `walls` give a particle at `p` under `mode`.
 fn ours(walls: &[Built], p: DVec3, mode: WallDensity) -> (f64, DVec3) {
     let prm = params(mode);
     walls.iter().fold((0.0, DVec3::ZERO), |(rho, grad), w| {
-        let near = if mode == WallDensity::Exact {
-            w.near.as_ref()
-        } else {
-            None
-        };
-        match density_weights(&w.boundary, near, p.as_vec3a(), &prm) {
-            Some(x) => (rho + x.density as f64, grad + x.density_grad.as_dvec3()),
+        let exact = (mode == WallDensity::Exact).then_some(&w.exact);
+        let body = w.pose.map_or(p, |pose| pose.inverse().transform_point3(p));
+        match density_weights(&w.boundary, exact, &w.patch, body.as_vec3a(), &prm) {
+            Some(x) => {
+                let g = x.density_grad.as_dvec3();
+                let g = w.pose.map_or(g, |pose| pose.transform_vector3(g));
+                (rho + x.density as f64, grad + g)
+            }
             None => (rho, grad),
         }
     })
@@ -282,24 +324,87 @@ fn check_at(
     feature: impl Fn(DVec3) -> f64,
     spacing: f64,
 ) {
-    let solids: Vec<Solid> = meshes
+    let walls: Vec<Posed> = meshes.iter().map(|&(m, k)| (m, k, None)).collect();
+    check_posed(name, &walls, centre, feature, spacing)
+}
+
+/// `mesh` moved by `pose`.
+fn moved(mesh: &TriMesh, pose: DAffine3) -> TriMesh {
+    TriMesh {
+        vertices: mesh
+            .vertices
+            .iter()
+            .map(|&v| pose.transform_point3(v))
+            .collect(),
+        triangles: mesh.triangles.clone(),
+    }
+}
+
+/// [`check_at`] for walls that may move: the reference sees each mesh at its pose.
+fn check_posed(
+    name: &str,
+    meshes: &[Posed],
+    centre: DVec3,
+    feature: impl Fn(DVec3) -> f64,
+    spacing: f64,
+) {
+    let world: Vec<TriMesh> = meshes
         .iter()
-        .map(|&(mesh, kind)| Solid {
+        .map(|&(mesh, _, pose)| moved(mesh, pose.unwrap_or(DAffine3::IDENTITY)))
+        .collect();
+    let solids: Vec<Solid> = world
+        .iter()
+        .zip(meshes)
+        .map(|(mesh, &(_, kind, _))| Solid {
             mesh,
             outside: kind == WallKind::Container,
         })
         .collect();
-    let walls: Vec<Built> = meshes.iter().map(|&(m, k)| build(m, k)).collect();
-    let points = sites(&solids, centre, &feature, spacing);
+    check_sites(name, &solids, &build(meshes), centre, feature, spacing)
+}
+
+/// One wall of the closed components `parts` joined in one mesh; the reference sees them as
+/// separate solids (its crossing parity would take their overlap for outside).
+fn check_components(name: &str, parts: &[&TriMesh], centre: DVec3, feature: impl Fn(DVec3) -> f64) {
+    let mut joined = TriMesh::default();
+    for part in parts {
+        let base = joined.vertices.len() as u32;
+        joined.vertices.extend(&part.vertices);
+        joined
+            .triangles
+            .extend(part.triangles.iter().map(|t| t.map(|v| v + base)));
+    }
+    let solids: Vec<Solid> = parts
+        .iter()
+        .map(|&mesh| Solid {
+            mesh,
+            outside: false,
+        })
+        .collect();
+    let walls = build(&[(&joined, WallKind::Solid, None)]);
+    check_sites(name, &solids, &walls, centre, feature, SPACING)
+}
+
+/// Checks "exact" of `walls` against the reference of `solids` at the sites near one feature
+/// and prints all three modes by distance.
+fn check_sites(
+    name: &str,
+    solids: &[Solid],
+    walls: &[Built],
+    centre: DVec3,
+    feature: impl Fn(DVec3) -> f64,
+    spacing: f64,
+) {
+    let points = sites(solids, centre, &feature, spacing);
     assert!(points.len() >= 10, "{name}: only {} sites", points.len());
     let show = |e: &Errors| e.by_distance.map(|x| format!("{x:.1e}")).join(" ");
-    let want = references(&solids, &points);
+    let want = references(solids, &points);
     let [exact, smooth, nearest] = [
         WallDensity::Exact,
         WallDensity::Smooth,
         WallDensity::Nearest,
     ]
-    .map(|mode| errors(&walls, &points, &want, &feature, mode));
+    .map(|mode| errors(walls, &points, &want, &feature, mode));
     println!(
         "{name}: {} sites; max density error / rho0 by distance (0-1/4, -1/2, -3/4, -1 h): exact {} (gradient {:.4}), smooth {} (gradient {:.3}), nearest {} (gradient {:.3})",
         points.len(),
@@ -571,37 +676,128 @@ fn a_piston_face_one_millimetre_from_a_tank_wall() {
 }
 
 /// Two boxes that overlap in one mesh: the union is the solid, and each box's faces inside the
-/// other are not walls. The face sum counts the overlap twice.
+/// other are not walls (the face sum without (M17) counted the overlap twice: 0.117 rho0 off).
 #[test]
-#[ignore = "fails: measured 0.117 rho0 off: the face sum (M15) counts the solid of overlapping closed components twice (a 2 mm step where one box's top is buried in the other)"]
 fn two_overlapping_boxes() {
     let low = TriMesh::from_box(DVec3::new(-0.3, -0.3, -0.3), DVec3::new(0.05, 0.3, 0.0));
     let high = TriMesh::from_box(DVec3::new(-0.05, -0.3, -0.3), DVec3::new(0.3, 0.3, 0.002));
-    let mut both = low.clone();
-    let base = both.vertices.len() as u32;
-    both.vertices.extend(&high.vertices);
-    both.triangles
-        .extend(high.triangles.iter().map(|t| t.map(|v| v + base)));
-    let solids = [
-        Solid {
-            mesh: &low,
-            outside: false,
-        },
-        Solid {
-            mesh: &high,
-            outside: false,
-        },
-    ];
-    let walls = [build(&both, WallKind::Solid)];
     let step = DVec3::new(-0.05, 0.0, 0.002);
-    let feature = distance_to_line(step, DVec3::Y);
-    let points = sites(&solids, step, &feature, SPACING);
-    let want = references(&solids, &points);
-    let e = errors(&walls, &points, &want, &feature, WallDensity::Exact);
-    println!(
-        "two overlapping boxes: {} sites, density error {:.4} rho0",
-        points.len(),
-        e.density
+    check_components(
+        "two overlapping boxes (2 mm step)",
+        &[&low, &high],
+        step,
+        distance_to_line(step, DVec3::Y),
     );
-    assert!(e.density <= DENSITY_TOLERANCE);
+}
+
+/// A box wall standing through a tank's floor: the part below the floor lies in the tank's
+/// solid, which the box's faces alone counted again (M17).
+#[test]
+fn a_box_wall_through_a_tank_floor() {
+    let tank = TriMesh::from_box(DVec3::ZERO, DVec3::new(0.6, 0.4, 0.4));
+    let post = TriMesh::from_box(DVec3::new(0.2, 0.1, -0.1), DVec3::new(0.32, 0.3, 0.15));
+    let meshes = [(&tank, WallKind::Container), (&post, WallKind::Solid)];
+    let edge = DVec3::new(0.2, 0.2, 0.0);
+    check(
+        "box wall through a tank floor: edge",
+        &meshes,
+        edge,
+        distance_to_line(edge, DVec3::Y),
+    );
+    let corner = DVec3::new(0.2, 0.1, 0.0);
+    check(
+        "box wall through a tank floor: corner",
+        &meshes,
+        corner,
+        distance_to_point(corner),
+    );
+}
+
+/// The wave tank's piston (examples/wave_tank): a moving box through both side walls and the
+/// floor of a tank, its top flush with the tank's ceiling, clipped at its pose in its body
+/// frame (M17); at the pose of the keyframes (moved along x) and turned 5 deg about y.
+#[test]
+fn a_moving_piston_through_a_tank_wall_and_floor() {
+    let tank = TriMesh::from_box(DVec3::ZERO, DVec3::new(0.6, 0.4, 0.4));
+    let piston = TriMesh::from_box(DVec3::new(0.2, -0.05, -0.05), DVec3::new(0.28, 0.45, 0.4));
+    let shift = DAffine3::from_translation(DVec3::new(0.03, 0.0, 0.0));
+    let centre = DVec3::new(0.24, 0.2, 0.175);
+    let turn = DAffine3::from_translation(centre)
+        * DAffine3::from_quat(DQuat::from_rotation_y(5f64.to_radians()))
+        * DAffine3::from_translation(-centre);
+    for (name, pose) in [("moved", shift), ("turned", turn)] {
+        let walls = [
+            (&tank, WallKind::Container, None),
+            (&piston, WallKind::Solid, Some(pose)),
+        ];
+        // where its face meets the side wall and the floor, and the ceiling
+        let corner = pose.transform_point3(DVec3::new(0.28, 0.0, 0.0));
+        // the fluid's octant there holds few sites r apart: r / 2
+        check_posed(
+            &format!("piston {name}: at the side wall and floor"),
+            &walls,
+            corner,
+            distance_to_point(corner),
+            SPACING / 2.0,
+        );
+        let top = pose.transform_point3(DVec3::new(0.28, 0.2, 0.4));
+        check_posed(
+            &format!("piston {name}: at the ceiling"),
+            &walls,
+            top,
+            distance_to_line(top, DVec3::Y),
+            SPACING,
+        );
+    }
+}
+
+/// Coincident faces keep exactly one of each pair (M17): in one mesh, two boxes touching face
+/// to face (both faces go) and two overlapping with flush tops (one top stays); across walls, a
+/// box standing on a tank's floor and one flush with its wall (inside the tank's solid), both
+/// static and moving (at rest).
+#[test]
+fn touching_and_flush_solids() {
+    let block =
+        |x0: f64, x1: f64| TriMesh::from_box(DVec3::new(x0, -0.3, -0.3), DVec3::new(x1, 0.3, 0.0));
+    for (name, a, b) in [
+        ("touching", block(-0.3, 0.0), block(0.0, 0.3)),
+        ("flush", block(-0.3, 0.05), block(-0.05, 0.3)),
+    ] {
+        let seam = DVec3::ZERO;
+        check_components(
+            &format!("two boxes in one mesh, {name}"),
+            &[&a, &b],
+            seam,
+            distance_to_line(seam, DVec3::Y),
+        );
+    }
+    let tank = TriMesh::from_box(DVec3::ZERO, DVec3::new(0.6, 0.4, 0.4));
+    let standing = TriMesh::from_box(DVec3::new(0.2, 0.1, 0.0), DVec3::new(0.3, 0.3, 0.1));
+    let flush = TriMesh::from_box(DVec3::new(0.4, -0.1, 0.1), DVec3::new(0.5, 0.0, 0.3));
+    for pose in [None, Some(DAffine3::IDENTITY)] {
+        let moving = if pose.is_some() { "moving" } else { "static" };
+        for (name, solid, feature) in [
+            (
+                "a box standing on the floor",
+                &standing,
+                DVec3::new(0.2, 0.2, 0.0),
+            ),
+            (
+                "a box flush with the wall",
+                &flush,
+                DVec3::new(0.45, 0.0, 0.2),
+            ),
+        ] {
+            check_posed(
+                &format!("{name}, {moving}"),
+                &[
+                    (&tank, WallKind::Container, None),
+                    (solid, WallKind::Solid, pose),
+                ],
+                feature,
+                distance_to_point(feature),
+                SPACING,
+            );
+        }
+    }
 }

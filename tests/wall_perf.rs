@@ -116,3 +116,51 @@ fn near_faces_of_the_dam_break_and_mountain_tanks() {
         );
     }
 }
+
+/// The per-step clipping of the wave tank's piston against its tank (docs/method.md (M17)):
+/// examples/wave_tank's meshes, the piston at the poses of its stroke.
+#[test]
+#[ignore]
+fn union_patch_of_the_wave_tank_piston() {
+    use glam::DAffine3;
+    use polywall::wall::solid_union::{unite, UnionPatch, UnionWall};
+    let mut tank = TriMesh::from_box(DVec3::ZERO, DVec3::new(1.6, 0.12, 0.3));
+    tank.invert(); // the discrete boundary's mesh of a container
+    let piston = TriMesh::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/wave_tank/piston.obj"),
+    )
+    .unwrap();
+    let walls = [
+        Some(UnionWall {
+            mesh: &tank,
+            moving: false,
+        }),
+        Some(UnionWall {
+            mesh: &piston,
+            moving: true,
+        }),
+    ];
+    let start = Instant::now();
+    let solids = unite(&walls, 0.02);
+    let setup = start.elapsed().as_secs_f64();
+    let cut = solids[1].cut.as_ref().unwrap();
+    let mut patch = UnionPatch::default();
+    let n = 10_000;
+    let start = Instant::now();
+    let mut triangles = 0;
+    for k in 0..n {
+        let x = 0.04 * (2.0 * std::f64::consts::PI * k as f64 / n as f64).sin();
+        cut.patch(
+            &DAffine3::from_translation(DVec3::new(-x, 0.0, 0.0)),
+            &mut patch,
+        );
+        triangles += patch.len();
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    println!(
+        "wave tank piston: united in {:.1} us; patch {:.2} us per step, {:.1} triangles on average",
+        setup * 1e6,
+        seconds / n as f64 * 1e6,
+        triangles as f64 / n as f64
+    );
+}

@@ -2,7 +2,8 @@
 //! takes the plane of its nearest voxel (eq. 15) and gets the analytic half-space weights of
 //! that plane: density F_rho, pressure (docs/method.md (M1), or SPEC's p F_p n) and viscosity
 //! F_v. With `wall_density = "exact"` (the default) the density weight and its gradient are the
-//! kernel's integral over the true solid from the faces within h ((M15)-(M16)); with `"smooth"`
+//! kernel's integral over the true solid from the faces within h ((M15)-(M16)), over the part of
+//! the union of the walls' solids the wall owns ((M17)); with `"smooth"`
 //! they are blended over the voxel grid ((M5)-(M6)). A moving wall is queried in its body frame (SPEC sec. 7) and moves
 //! the fluid through its velocity at the F_v centroid ((M7)).
 
@@ -12,9 +13,9 @@ use rayon::prelude::*;
 use super::{BoundaryModel, FluidParticle, GuardPlane, Slip, WallContext};
 use crate::motion::WallPose;
 use crate::sph::params::{Params, PressureTerms, WallDensity};
-use crate::wall::near_faces::{CellFaces, NearFaces};
+use crate::wall::exact_solid::{ExactSolid, Seen};
 use crate::wall::reach::ReachMap;
-use crate::wall::solid_integral::solid_integral;
+use crate::wall::solid_union::{UnionPatch, WallSolid};
 use crate::wall::{weights, DiscreteBoundary, WallKind, WallWeights};
 
 /// What one particle in reach sees of the wall this step. For two-sided shell planes `d >= 0`
@@ -61,14 +62,22 @@ pub struct PolygonWall {
     samples: Vec<PlaneSample>,
     /// The wall moved this step (its samples carry the wall's velocity).
     moving: bool,
-    /// The faces within h per cell, for `wall_density = "exact"` on a closed wall (a shell has
-    /// no solid to integrate).
-    near_faces: Option<NearFaces>,
+    /// The faces of the solid the wall owns, per cell of size h, for `wall_density = "exact"` on
+    /// a closed wall (a shell has no solid to integrate).
+    exact: Option<ExactSolid>,
+    /// A moving wall's faces clipped against the static walls this step ((M17)).
+    patch: UnionPatch,
 }
 
 impl PolygonWall {
-    /// The model of `boundary` for kernel support `h`.
-    pub fn new(boundary: &DiscreteBoundary, h: f64, density: WallDensity) -> PolygonWall {
+    /// The model of `boundary` for kernel support `h`; `solid`: the part of the union of the
+    /// walls' solids it owns ([`crate::wall::solid_union::unite`]).
+    pub fn new(
+        boundary: &DiscreteBoundary,
+        h: f64,
+        density: WallDensity,
+        solid: WallSolid,
+    ) -> PolygonWall {
         let exact = density == WallDensity::Exact && boundary.kind() != WallKind::Shell;
         PolygonWall {
             reach: ReachMap::new(
@@ -79,7 +88,8 @@ impl PolygonWall {
             in_reach: Vec::new(),
             samples: Vec::new(),
             moving: false,
-            near_faces: exact.then(|| NearFaces::build(boundary.mesh(), h)),
+            exact: exact.then(|| ExactSolid::new(boundary.mesh(), solid, h)),
+            patch: UnionPatch::default(),
         }
     }
 
@@ -92,29 +102,22 @@ impl PolygonWall {
     }
 }
 
-/// (M15)-(M16): the density weight and its gradient of the true solid near `p` (body frame);
+/// (M15)-(M17): the density weight and its gradient of the wall's solid near `p` (body frame);
 /// the gradient moment from the voxel blend ((M5), exact on faces).
 fn exact_weights(
-    near: &NearFaces,
+    exact: &ExactSolid,
+    patch: &UnionPatch,
     boundary: &DiscreteBoundary,
     p: Vec3A,
     h: f32,
     rho0: f32,
 ) -> WallWeights {
-    let mesh = boundary.mesh();
-    match near.at(p) {
-        CellFaces::None => WallWeights::default(),
-        CellFaces::Plane(t) => {
-            let n = mesh.triangle_normal(t);
-            let d = (p.as_dvec3() - mesh.corners(t)[0]).dot(n);
-            WallWeights::of_plane(d as f32, n.as_vec3a(), h, rho0) // SPEC eq. 8-10, exact here
+    match exact.seen(boundary.mesh(), patch, p, h) {
+        Seen::Nothing => WallWeights::default(),
+        Seen::Plane { d, normal } => {
+            WallWeights::of_plane(d as f32, normal.as_vec3a(), h, rho0) // SPEC eq. 8-10, exact here
         }
-        CellFaces::Several(list) => {
-            let solid = solid_integral(
-                p.as_dvec3(),
-                h as f64,
-                list.iter().map(|&t| mesh.corners(t)),
-            );
+        Seen::Solid(solid) => {
             let moment = boundary
                 .smooth_weights(p, h, rho0)
                 .map_or(0.0, |blend| blend.moment);
@@ -128,23 +131,25 @@ fn exact_weights(
 }
 
 /// The density weights a particle at `p` (body frame) takes from a reconstructed wall, as the
-/// density pass and the pressure force use them, with `near` as [`PolygonWall::new`] builds it
-/// (`NearFaces::build(boundary.mesh(), h)` for `"exact"` on a closed wall, else `None`).
-/// `None` out of reach.
+/// density pass and the pressure force use them, with `exact` as [`PolygonWall::new`] builds it
+/// (for `"exact"` on a closed wall, else `None`) and this step's `patch` (a moving wall's,
+/// [`ExactSolid::patch`]; empty otherwise). `None` out of reach.
 pub fn density_weights(
     boundary: &DiscreteBoundary,
-    near: Option<&NearFaces>,
+    exact: Option<&ExactSolid>,
+    patch: &UnionPatch,
     p: Vec3A,
     params: &Params,
 ) -> Option<WallWeights> {
-    let sample = sample_plane(boundary, near, p, params);
+    let sample = sample_plane(boundary, exact, patch, p, params);
     sample.d.is_finite().then_some(sample.weights)
 }
 
 /// The plane and weights seen from `p` (body frame); shell planes turned to `p`'s side.
 fn sample_plane(
     boundary: &DiscreteBoundary,
-    near: Option<&NearFaces>,
+    exact: Option<&ExactSolid>,
+    patch: &UnionPatch,
     p: Vec3A,
     params: &Params,
 ) -> PlaneSample {
@@ -157,8 +162,8 @@ fn sample_plane(
         (w.d, w.normal, w.fills)
     };
     let (h, rho0) = (params.h, params.rho0);
-    let weights = match (near, params.wall_density) {
-        (Some(near), _) => Some(exact_weights(near, boundary, p, h, rho0)),
+    let weights = match (exact, params.wall_density) {
+        (Some(exact), _) => Some(exact_weights(exact, patch, boundary, p, h, rho0)),
         (None, WallDensity::Nearest) => None,
         (None, _) => boundary.smooth_weights(p, h, rho0),
     }
@@ -180,7 +185,10 @@ impl BoundaryModel for PolygonWall {
         pose: Option<&WallPose>,
         params: &Params,
     ) {
-        let (reach, near) = (&self.reach, self.near_faces.as_ref());
+        if let (Some(exact), Some(pose)) = (&self.exact, pose) {
+            exact.patch(&pose.body_from_world(), &mut self.patch); // (M17)
+        }
+        let (reach, exact, patch) = (&self.reach, self.exact.as_ref(), &self.patch);
         let body = |p: Vec3A| pose.map_or(p, |pose| pose.to_body(p));
         self.slot.resize(pos.len(), OUT_OF_REACH);
         self.slot
@@ -206,9 +214,9 @@ impl BoundaryModel for PolygonWall {
         let sample = |i: &u32| {
             let p = pos[*i as usize];
             let Some(pose) = pose else {
-                return sample_plane(boundary, near, p, params);
+                return sample_plane(boundary, exact, patch, p, params);
             };
-            let mut plane = sample_plane(boundary, near, pose.to_body(p), params);
+            let mut plane = sample_plane(boundary, exact, patch, pose.to_body(p), params);
             plane.normal = pose.rotate(plane.normal);
             plane.weights.density_grad = pose.rotate(plane.weights.density_grad);
             if plane.d.is_finite() {
@@ -308,6 +316,7 @@ impl BoundaryModel for PolygonWall {
     fn heap_bytes(&self) -> usize {
         self.samples.capacity() * std::mem::size_of::<PlaneSample>()
             + (self.slot.capacity() + self.in_reach.capacity()) * std::mem::size_of::<u32>()
-            + self.near_faces.as_ref().map_or(0, NearFaces::heap_bytes)
+            + self.exact.as_ref().map_or(0, ExactSolid::heap_bytes)
+            + self.patch.heap_bytes()
     }
 }

@@ -1,5 +1,6 @@
 //! The scene's `[[wall]]` entries turned into [`Wall`]s: mesh loaded and placed, kind decided,
-//! discrete boundary built, boundary model chosen.
+//! discrete boundary built, the walls' solids united for the exact density, boundary model
+//! chosen.
 
 use anyhow::Result;
 use glam::DVec3;
@@ -12,6 +13,7 @@ use crate::scene::{KindSpec, MotionSpec, Scene, WallSpec};
 use crate::sph::kernels::Kernels;
 use crate::sph::params::WallDensity;
 use crate::sph::resolution::Resolution;
+use crate::wall::solid_union::{unite, UnionWall, WallSolid};
 use crate::wall::topology::Topology;
 use crate::wall::{DiscreteBoundary, TriMesh, WallKind};
 
@@ -49,11 +51,38 @@ pub fn place_walls(
 /// The walls of `placed` (from [`place_walls`] of the same scene) with their discrete
 /// boundaries and boundary models.
 pub fn build_walls(scene: &Scene, placed: Vec<PlacedWall>, res: &Resolution) -> Result<Vec<Wall>> {
+    let density = scene.simulation.wall_density;
+    let boundaries = scene
+        .wall
+        .iter()
+        .zip(&placed)
+        .map(|(w, p)| {
+            let a = p.voxel_size;
+            DiscreteBoundary::build(&p.mesh, p.kind, a, w.k, res.h + a, &p.label)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    // (M17): the exact density of the reconstructed closed walls integrates their union
+    let united: Vec<Option<UnionWall>> = scene
+        .wall
+        .iter()
+        .zip(&boundaries)
+        .map(|(w, b)| {
+            let joins = w.boundary == BoundaryMethod::Reconstructed
+                && density == WallDensity::Exact
+                && b.kind() != WallKind::Shell;
+            joins.then(|| UnionWall {
+                mesh: b.mesh(),
+                moving: w.motion.is_some(),
+            })
+        })
+        .collect();
+    let solids = unite(&united, res.h);
     scene
         .wall
         .iter()
         .zip(placed)
-        .map(|(w, p)| build_wall(w, p, res, scene.simulation.wall_density))
+        .zip(boundaries.into_iter().zip(solids))
+        .map(|((w, p), (b, solid))| build_wall(w, p, b, solid, res, density))
         .collect()
 }
 
@@ -108,18 +137,16 @@ fn place_wall(
 fn build_wall(
     w: &WallSpec,
     placed: PlacedWall,
+    boundary: DiscreteBoundary,
+    solid: WallSolid,
     res: &Resolution,
     density: WallDensity,
 ) -> Result<Wall> {
-    let PlacedWall {
-        label,
-        mesh,
-        kind,
-        voxel_size: a,
-    } = placed;
-    let boundary = DiscreteBoundary::build(&mesh, kind, a, w.k, res.h + a, &label)?;
+    let PlacedWall { label, mesh, .. } = placed;
     let model: Box<dyn BoundaryModel> = match w.boundary {
-        BoundaryMethod::Reconstructed => Box::new(PolygonWall::new(&boundary, res.h, density)),
+        BoundaryMethod::Reconstructed => {
+            Box::new(PolygonWall::new(&boundary, res.h, density, solid))
+        }
         // Boundary particles at spacing r, half the fluid's (Akinci et al. 2012).
         BoundaryMethod::Particles => Box::new(ParticleWall::sample(
             &mesh,
