@@ -699,14 +699,14 @@ fn a_box_wall_through_a_tank_floor() {
     let meshes = [(&tank, WallKind::Container), (&post, WallKind::Solid)];
     let edge = DVec3::new(0.2, 0.2, 0.0);
     check(
-        "box wall through a tank floor: edge",
+        "box wall through a tank floor, edge",
         &meshes,
         edge,
         distance_to_line(edge, DVec3::Y),
     );
     let corner = DVec3::new(0.2, 0.1, 0.0);
     check(
-        "box wall through a tank floor: corner",
+        "box wall through a tank floor, corner",
         &meshes,
         corner,
         distance_to_point(corner),
@@ -734,7 +734,7 @@ fn a_moving_piston_through_a_tank_wall_and_floor() {
         let corner = pose.transform_point3(DVec3::new(0.28, 0.0, 0.0));
         // the fluid's octant there holds few sites r apart: r / 2
         check_posed(
-            &format!("piston {name}: at the side wall and floor"),
+            &format!("piston {name}, at the side wall and floor"),
             &walls,
             corner,
             distance_to_point(corner),
@@ -742,7 +742,7 @@ fn a_moving_piston_through_a_tank_wall_and_floor() {
         );
         let top = pose.transform_point3(DVec3::new(0.28, 0.2, 0.4));
         check_posed(
-            &format!("piston {name}: at the ceiling"),
+            &format!("piston {name}, at the ceiling"),
             &walls,
             top,
             distance_to_line(top, DVec3::Y),
