@@ -42,11 +42,6 @@ impl ExactSolid {
         }
     }
 
-    /// Whether the wall is clipped each step ([`ExactSolid::patch`]).
-    pub fn is_cut(&self) -> bool {
-        self.cut.is_some()
-    }
-
     /// This step's patch for the wall at the pose `body_from_world` (empty if not cut).
     pub fn patch(&self, body_from_world: &DAffine3, patch: &mut UnionPatch) {
         if let Some(cut) = &self.cut {
@@ -75,11 +70,6 @@ impl ExactSolid {
                 Seen::Solid(solid_integral(q, h, faces.chain(patched)))
             }
         }
-    }
-
-    /// Cells with faces, and of them those whose faces are not coplanar.
-    pub fn cell_counts(&self) -> (usize, usize) {
-        self.near.cell_counts()
     }
 
     pub fn heap_bytes(&self) -> usize {
