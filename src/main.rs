@@ -11,7 +11,7 @@ use clap::{Parser, Subcommand};
 use signal_hook::consts::{SIGINT, SIGTERM};
 use signal_hook::flag;
 
-use polywall::bench::{run_bench, BenchOptions};
+use polywall::bench::{run_bench, BenchOptions, BenchReport};
 use polywall::experiment::{run_experiment, Experiment};
 use polywall::output::run_record::RunStatus;
 use polywall::output::run_surfaces::{surface_run, SurfaceSelection};
@@ -20,7 +20,9 @@ use polywall::render::{render_run_as, FluidStyle, FrameSelection, View};
 use polywall::run::{run, RunOptions};
 use polywall::scene::Scene;
 use polywall::sph::params::SolverKind;
-use polywall::time_to_solution::{run_time_to_solution, TimeToSolutionOptions};
+use polywall::time_to_solution::{
+    run_time_to_solution, TimeToSolutionOptions, TimeToSolutionReport,
+};
 use polywall::world::Simulation;
 
 #[derive(Parser)]
@@ -158,6 +160,16 @@ fn main() -> ExitCode {
     }
 }
 
+/// A benchmark's report as one JSON object or as lines for the terminal.
+fn print_report<R: serde::Serialize>(report: &R, json: bool, print: fn(&R)) -> Result<ExitCode> {
+    if json {
+        println!("{}", serde_json::to_string(report)?);
+    } else {
+        print(report);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn real_main() -> Result<ExitCode> {
     match Cli::parse().command {
         Command::Run(args) => run_scene(&args),
@@ -175,18 +187,14 @@ fn real_main() -> Result<ExitCode> {
         } => {
             init_threads(threads)?;
             if time_to_solution {
-                let report = run_time_to_solution(&TimeToSolutionOptions {
+                let options = TimeToSolutionOptions {
                     particles,
                     solver,
                     duration,
                     cfl,
-                })?;
-                if json {
-                    println!("{}", serde_json::to_string(&report)?);
-                } else {
-                    report.print();
-                }
-                return Ok(ExitCode::SUCCESS);
+                };
+                let report = run_time_to_solution(&options)?;
+                return print_report(&report, json, TimeToSolutionReport::print);
             }
             let report = run_bench(&BenchOptions {
                 particles,
@@ -194,12 +202,7 @@ fn real_main() -> Result<ExitCode> {
                 warmup,
                 dt,
             })?;
-            if json {
-                println!("{}", serde_json::to_string(&report)?);
-            } else {
-                report.print();
-            }
-            Ok(ExitCode::SUCCESS)
+            print_report(&report, json, BenchReport::print)
         }
         Command::Render {
             run_dir,
