@@ -6,6 +6,7 @@
 //! the x = 0 wall and the floor (first centres at 3r, as in the peer) and is centred in y.
 //! WCSPH with the peer's stiffness k = 50000 in p = k ((rho/rho0)^7 - 1): our Tait B = rho0 c^2
 //! / 7 equals k for c = sqrt(7 k / rho0). Fixed step, r = 0.6 m / n for n^3 particles.
+//! With `--solver dfsph` the same tank runs DFSPH at its CFL rule (or the fixed `--dt`).
 
 use std::time::Instant;
 
@@ -13,6 +14,7 @@ use anyhow::{ensure, Result};
 use serde::Serialize;
 
 use crate::scene::Scene;
+use crate::sph::params::SolverKind;
 use crate::sph::timings::PhaseTimes;
 use crate::world::Simulation;
 
@@ -28,14 +30,17 @@ pub struct BenchOptions {
     pub steps: usize,
     pub warmup: usize,
     /// Fixed time step; `None` keeps the peer's acoustic Courant number c dt / (2r) = 0.23 of
-    /// its 27k case (dt = 0.5 ms at r = 0.02).
+    /// its 27k case (dt = 0.5 ms at r = 0.02) for WCSPH, and the CFL rule for DFSPH.
     pub dt: Option<f64>,
+    pub solver: SolverKind,
 }
 
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchReport {
+    pub solver: &'static str,
     pub particles: usize,
     pub particle_radius: f64,
+    /// The fixed step, or the mean step of the timed steps at DFSPH's CFL rule.
     pub time_step: f64,
     pub warmup_steps: usize,
     pub steps: usize,
@@ -51,6 +56,10 @@ pub struct BenchReport {
     pub cpu_seconds_per_step: f64,
     /// Mean seconds per step in each solver phase (timed steps only).
     pub seconds_per_step_by_phase: PhaseTimes,
+    /// DFSPH: mean iterations per timed step of the constant-density and of the
+    /// divergence-free solve (0 for WCSPH).
+    pub density_iterations_per_step: f64,
+    pub divergence_iterations_per_step: f64,
     /// Peak resident set (VmHWM) of the process, set-up included.
     pub peak_rss_bytes: u64,
     pub peak_rss_bytes_per_particle: f64,
@@ -95,16 +104,19 @@ impl MemorySplit {
     }
 }
 
-/// The dam-break scene with `n^3` fluid particles at spacing `FLUID_EDGE / n`.
-pub fn dam_break_scene(n: usize, dt: f64) -> Result<Scene> {
+/// The dam-break scene with `n^3` fluid particles at spacing `FLUID_EDGE / n`, run by `solver`
+/// at the fixed step `dt` (`None`: the solver's own rule).
+pub fn dam_break_scene(n: usize, dt: Option<f64>, solver: SolverKind) -> Result<Scene> {
     let r = FLUID_EDGE / (2.0 * n as f64);
     let c = (7.0 * STIFFNESS / RHO0).sqrt();
     let (x0, z0) = (2.0 * r, 2.0 * r);
     let y0 = 0.5 * (1.5 - FLUID_EDGE);
     let e = FLUID_EDGE;
+    let time_step = dt.map_or("\"auto\"".to_string(), |dt| format!("{dt:e}"));
+    let solver = solver.name();
     let text = format!(
-        "[simulation]\nparticle_radius = {r:e}\ntime_step = {dt:e}\ngravity = [0.0, 0.0, -9.81]\n\
-         [fluid]\ndensity = {RHO0:e}\nviscosity = 0.01\nspeed_of_sound = {c:e}\n\
+        "[simulation]\nparticle_radius = {r:e}\ntime_step = {time_step}\nsolver = \"{solver}\"\n\
+         gravity = [0.0, 0.0, -9.81]\n[fluid]\ndensity = {RHO0:e}\nviscosity = 0.01\nspeed_of_sound = {c:e}\n\
          [[fluid_block]]\nmin = [{x0:e}, {y0:e}, {z0:e}]\nmax = [{:e}, {:e}, {:e}]\n\
          [[wall]]\nbox = {{ min = [0.0, 0.0, 0.0], max = [4.0, 1.5, 3.0] }}\n",
         x0 + e,
@@ -150,10 +162,16 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
     ensure!(opts.steps > 0, "--steps must be at least 1");
     let n = (opts.particles as f64).cbrt().round().max(1.0) as usize;
     let r = FLUID_EDGE / (2.0 * n as f64);
-    let dt = opts.dt.unwrap_or(0.0005 * r / 0.02);
-    ensure!(dt.is_finite() && dt > 0.0, "--dt must be a positive number");
+    let dt = match opts.solver {
+        SolverKind::Wcsph => Some(opts.dt.unwrap_or(0.0005 * r / 0.02)),
+        SolverKind::Dfsph => opts.dt,
+    };
+    ensure!(
+        dt.is_none_or(|dt| dt.is_finite() && dt > 0.0),
+        "--dt must be a positive number"
+    );
     let setup_start = Instant::now();
-    let mut sim = Simulation::from_scene(&dam_break_scene(n, dt)?)?;
+    let mut sim = Simulation::from_scene(&dam_break_scene(n, dt, opts.solver)?)?;
     let setup_seconds = setup_start.elapsed().as_secs_f64();
     let setup_peak = status_bytes("VmHWM:");
     let steps_peak_known = reset_peak_rss();
@@ -161,15 +179,19 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
         sim.step(f32::MAX);
     }
     sim.solver.timings = PhaseTimes::default();
+    let stats_before = sim.solver.solve_stats().unwrap_or_default();
     let particles = sim.solver.particles.len();
     let cpu_start = cpu_seconds();
+    let mut simulated = 0.0;
     let mut step_seconds: Vec<f64> = (0..opts.steps)
         .map(|_| {
             let start = Instant::now();
-            sim.step(f32::MAX);
+            simulated += sim.step(f32::MAX) as f64;
             start.elapsed().as_secs_f64()
         })
         .collect();
+    let stats = sim.solver.solve_stats().unwrap_or_default();
+    let per_step = |after: u64, before: u64| (after - before) as f64 / opts.steps as f64;
     let cpu_per_step = (cpu_seconds() - cpu_start) / opts.steps as f64;
     let mean = step_seconds.iter().sum::<f64>() / opts.steps as f64;
     step_seconds.sort_by(f64::total_cmp);
@@ -186,9 +208,10 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
     let wall_voxels: usize = walls.iter().map(|w| w.boundary.voxel_count()).sum();
     let per_particle = |bytes: u64| bytes as f64 / particles.max(1) as f64;
     Ok(BenchReport {
+        solver: opts.solver.name(),
         particles,
         particle_radius: r,
-        time_step: dt,
+        time_step: simulated / opts.steps as f64,
         warmup_steps: opts.warmup,
         steps: opts.steps,
         threads: rayon::current_num_threads(),
@@ -197,6 +220,14 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
         mean_seconds_per_step: mean,
         cpu_seconds_per_step: cpu_per_step,
         seconds_per_step_by_phase: sim.solver.timings.per_step(opts.steps),
+        density_iterations_per_step: per_step(
+            stats.density_iterations,
+            stats_before.density_iterations,
+        ),
+        divergence_iterations_per_step: per_step(
+            stats.divergence_iterations,
+            stats_before.divergence_iterations,
+        ),
         peak_rss_bytes: peak,
         peak_rss_bytes_per_particle: per_particle(peak),
         setup_peak_bytes_per_particle: per_particle(setup_peak),
@@ -226,8 +257,8 @@ impl BenchReport {
         let p = &self.seconds_per_step_by_phase;
         let total = self.mean_seconds_per_step;
         println!(
-            "dam break: {} particles, r = {:.6} m, dt = {:.6} s, {} threads, {} warm-up + {} timed steps",
-            self.particles, self.particle_radius, self.time_step, self.threads, self.warmup_steps, self.steps
+            "dam break ({}): {} particles, r = {:.6} m, dt = {:.6} s, {} threads, {} warm-up + {} timed steps",
+            self.solver, self.particles, self.particle_radius, self.time_step, self.threads, self.warmup_steps, self.steps
         );
         println!(
             "{:.3e} particle-steps/s; per step {:.3} ms median, {:.3} ms mean, {:.3} ms CPU:",
@@ -247,6 +278,12 @@ impl BenchReport {
                 "  {name:<17} {:8.3} ms  {:5.1} %",
                 1e3 * s,
                 100.0 * s / total
+            );
+        }
+        if self.solver == SolverKind::Dfsph.name() {
+            println!(
+                "iterations per step: density {:.2}, divergence {:.2}",
+                self.density_iterations_per_step, self.divergence_iterations_per_step
             );
         }
         println!(

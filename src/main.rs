@@ -19,6 +19,7 @@ use polywall::output::up_axis::UpAxis;
 use polywall::render::{render_run_as, FluidStyle, FrameSelection, View};
 use polywall::run::{run, RunOptions};
 use polywall::scene::Scene;
+use polywall::sph::params::SolverKind;
 use polywall::world::Simulation;
 
 #[derive(Parser)]
@@ -61,7 +62,7 @@ enum Command {
     /// Simulate a scene: writes DIR/frames/frame_NNNNN.ply (and the other formats of
     /// [output]), DIR/walls.json, DIR/summary.json and DIR/run.json.
     Run(RunArgs),
-    /// Time the peer's dam break (tank 4 x 3 x 1.5 m, WCSPH, fixed dt) after warm-up steps.
+    /// Time the peer's dam break (tank 4 x 3 x 1.5 m, WCSPH at a fixed dt or DFSPH) after warm-up steps.
     Bench {
         /// Fluid particles (the nearest cube n^3; 27,000 is the peer's r = 0.02 m case).
         #[arg(long, default_value_t = 27_000)]
@@ -81,6 +82,9 @@ enum Command {
         /// Print the report as one JSON object.
         #[arg(long)]
         json: bool,
+        /// The pressure solver: wcsph (fixed step) or dfsph (its CFL rule unless --dt is given).
+        #[arg(long, default_value = "wcsph", value_parser = parse_solver)]
+        solver: SolverKind,
     },
     /// Draw PNG pictures of a run's frames: DIR/render/<view>_NNNNN.png (default: the last frame).
     Render {
@@ -130,6 +134,14 @@ enum Command {
     },
 }
 
+/// `--solver`: a pressure solver by its scene-file name.
+fn parse_solver(name: &str) -> Result<SolverKind, String> {
+    [SolverKind::Wcsph, SolverKind::Dfsph]
+        .into_iter()
+        .find(|s| s.name() == name)
+        .ok_or_else(|| format!("unknown solver {name:?} (wcsph or dfsph)"))
+}
+
 fn main() -> ExitCode {
     match real_main() {
         Ok(code) => code,
@@ -152,6 +164,7 @@ fn real_main() -> Result<ExitCode> {
             dt,
             threads,
             json,
+            solver,
         } => {
             init_threads(threads)?;
             let report = run_bench(&BenchOptions {
@@ -159,6 +172,7 @@ fn real_main() -> Result<ExitCode> {
                 steps,
                 warmup,
                 dt,
+                solver,
             })?;
             if json {
                 println!("{}", serde_json::to_string(&report)?);
