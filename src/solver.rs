@@ -24,7 +24,7 @@ use crate::boundary::{FluidParticle, Wall};
 use crate::motion::WallPose;
 use crate::pressure::{PressureSolver, SolveStats, StepContext, StepStages};
 use crate::sph::kernels::Kernels;
-use crate::sph::neighbours::{permute, NeighbourGrid};
+use crate::sph::neighbours::{permute, permute_bits, NeighbourGrid};
 use crate::sph::params::Params;
 use crate::sph::particles::Particles;
 use crate::sph::time_step::{cfl_time_step, stable_time_step};
@@ -40,12 +40,12 @@ pub struct Solver {
     grid: NeighbourGrid,
     /// Each wall's pose at `time` (None: static), refreshed at the start of every step.
     poses: Vec<Option<WallPose>>,
-    scratch_f: Vec<f32>,
+    /// The neighbour grid's cell of each particle during its build, then the reorder scratch
+    /// of the 4-byte arrays (one buffer for both: the cells are dead once the order is known).
     scratch_u: Vec<u32>,
-    /// Positions at the start of the step, for the exact crossing guard. Also the reorder
-    /// scratch of the vector arrays: it is written at the start of the integration and read
-    /// only by the guard after it, so the sort may use it (one buffer less).
-    old_pos: Vec<Vec3A>,
+    /// Particles the last integration moved: the first this many entries of `particles.acc`
+    /// are their start positions.
+    moved: usize,
     pub time: f64,
     pub steps: u64,
     pub timings: PhaseTimes,
@@ -71,9 +71,8 @@ impl Solver {
             walls,
             pressure_solver: Some(pressure_solver),
             poses,
-            scratch_f: Vec::new(),
             scratch_u: Vec::new(),
-            old_pos: Vec::new(),
+            moved: 0,
             time: 0.0,
             steps: 0,
             timings: PhaseTimes::default(),
@@ -99,27 +98,29 @@ impl Solver {
             .fold(0.0, f32::max)
     }
 
-    /// The no-penetration guard over the step from `old_pos` to the current positions.
-    /// Keeps the start positions for the guard, moves the particles by `step`, then guards
-    /// them; timed as the `integration` stage.
+    /// Moves the particles by `step`, which must leave each particle's start position in its
+    /// `acc` slot (the accelerations are dead once the velocities are updated: one buffer for
+    /// both), then guards them; timed as the `integration` stage.
     fn move_and_guard(&mut self, dt: f32, step: impl FnOnce(&mut Particles)) {
         let t0 = Instant::now();
-        self.old_pos.clear();
-        self.old_pos.extend_from_slice(&self.particles.pos);
         step(&mut self.particles);
+        self.moved = self.particles.len();
         self.guard_step(dt);
         self.timings.integration += t0.elapsed().as_secs_f64();
     }
 
+    /// The no-penetration guard over the step from the start positions (in `acc`) to the
+    /// current positions.
     fn guard_step(&mut self, dt: f32) {
         let new_poses: Vec<Option<WallPose>> = self
             .walls
             .iter()
             .map(|w| w.pose(self.time + dt as f64))
             .collect();
+        let p = &mut self.particles;
         let hits = guard(
-            &mut self.particles,
-            &self.old_pos,
+            (&mut p.pos, &mut p.vel),
+            &p.acc,
             &self.walls,
             (&self.poses, &new_poses),
             self.params.wall_gap,
@@ -158,13 +159,11 @@ impl Solver {
         self.grid.heap_bytes()
     }
 
-    /// Heap bytes of the per-particle step buffers: the reorder scratch, the guard's start
-    /// positions, the pressure solver's and the boundary models' arrays.
+    /// Heap bytes of the per-particle step buffers: the grid's cells and reorder scratch, the
+    /// pressure solver's and the boundary models' arrays (the guard's start positions share
+    /// the particles' accelerations).
     pub fn buffer_bytes(&self) -> usize {
-        use std::mem::size_of;
-        self.old_pos.capacity() * size_of::<Vec3A>()
-            + self.scratch_f.capacity() * size_of::<f32>()
-            + self.scratch_u.capacity() * size_of::<u32>()
+        self.scratch_u.capacity() * std::mem::size_of::<u32>()
             + self.solver_ref().heap_bytes()
             + self
                 .walls
@@ -187,11 +186,7 @@ impl Solver {
             poses: &self.poses,
         };
         let p = &self.particles;
-        let n = if self.steps == 0 {
-            0
-        } else {
-            self.old_pos.len()
-        };
+        let n = if self.steps == 0 { 0 } else { self.moved };
         let m = self.params.mass;
         self.walls
             .iter()
@@ -200,7 +195,7 @@ impl Solver {
                 (0..n)
                     .map(|i| {
                         let particle = FluidParticle {
-                            x: self.old_pos[i],
+                            x: p.acc[i], // the start position
                             v: p.vel[i],
                             p: p.pressure[i],
                             rho: p.rho[i],
@@ -231,15 +226,18 @@ impl StepStages for Solver {
     /// per-particle array along its Z-curve.
     fn sort_particles(&mut self) {
         let t0 = Instant::now();
-        self.grid.build(&self.particles.pos);
+        self.grid
+            .build_with_cells(&self.particles.pos, &mut self.scratch_u);
         let order = self.grid.order();
         let p = &mut self.particles;
-        permute(&mut p.pos, &mut self.old_pos, order);
-        permute(&mut p.vel, &mut self.old_pos, order);
-        permute(&mut p.rho, &mut self.scratch_f, order);
-        permute(&mut p.pressure, &mut self.scratch_f, order);
+        // acc is recomputed every step (until the integration it holds the last step's start
+        // positions), so it needs no reorder, only the right length, and is the vectors'
+        // reorder scratch
+        permute(&mut p.pos, &mut p.acc, order);
+        permute(&mut p.vel, &mut p.acc, order);
+        permute_bits(&mut p.rho, &mut self.scratch_u, order);
+        permute_bits(&mut p.pressure, &mut self.scratch_u, order);
         permute(&mut p.id, &mut self.scratch_u, order);
-        // acc is recomputed every step and needs no reorder, only the right length.
         p.acc.resize(p.pos.len(), Vec3A::ZERO);
         self.timings.neighbour_search += t0.elapsed().as_secs_f64();
     }
@@ -282,10 +280,11 @@ impl StepStages for Solver {
             part.vel
                 .par_iter_mut()
                 .zip(part.pos.par_iter_mut())
-                .zip(part.acc.par_iter())
+                .zip(part.acc.par_iter_mut())
                 .with_min_len(1024)
                 .for_each(|((v, x), a)| {
                     *v += *a * dt;
+                    *a = *x; // the start position, for the guard
                     *x += *v * dt;
                 });
         });
@@ -297,8 +296,12 @@ impl StepStages for Solver {
             part.pos
                 .par_iter_mut()
                 .zip(part.vel.par_iter())
+                .zip(part.acc.par_iter_mut())
                 .with_min_len(1024)
-                .for_each(|(x, v)| *x += *v * dt);
+                .for_each(|((x, v), a)| {
+                    *a = *x; // the start position, for the guard
+                    *x += *v * dt;
+                });
         });
     }
 

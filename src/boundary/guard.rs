@@ -18,7 +18,6 @@ use rayon::prelude::*;
 
 use super::{GuardPlane, Wall};
 use crate::motion::WallPose;
-use crate::sph::particles::Particles;
 
 /// How many particle corrections each of the guard's two rules made.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -42,11 +41,12 @@ impl std::ops::Add for GuardHits {
 /// A wall's pose at the start and at the end of the step (`None`: static).
 type Frames = Option<(WallPose, WallPose)>;
 
-/// Applies the guard to every particle: `old_pos` are the positions at the start of the step,
-/// `poses` and `new_poses` the walls' poses then and now, `gap` the guard's gap and `h` the
-/// kernel support (a plane out of reach means the mesh is farther than h).
+/// Applies the guard to every particle (positions and velocities): `old_pos` are the
+/// positions at the start of the step, `poses` and `new_poses` the walls' poses then and now,
+/// `gap` the guard's gap and `h` the kernel support (a plane out of reach means the mesh is
+/// farther than h).
 pub fn guard(
-    particles: &mut Particles,
+    (pos, vel): (&mut [Vec3A], &mut [Vec3A]),
     old_pos: &[Vec3A],
     walls: &[Wall],
     (poses, new_poses): (&[Option<WallPose>], &[Option<WallPose>]),
@@ -58,10 +58,8 @@ pub fn guard(
         .zip(new_poses)
         .map(|(a, b)| a.zip(*b))
         .collect();
-    particles
-        .pos
-        .par_iter_mut()
-        .zip(particles.vel.par_iter_mut())
+    pos.par_iter_mut()
+        .zip(vel.par_iter_mut())
         .enumerate()
         .with_min_len(512)
         .map(|(i, (x, v))| {

@@ -80,6 +80,14 @@ impl NeighbourGrid {
     /// Sorts `positions` into cells. Afterwards [`Self::order`] gives the permutation that the
     /// caller must apply to every per-particle array (including `positions`) before querying.
     pub fn build(&mut self, positions: &[Vec3A]) {
+        let mut cells = std::mem::take(&mut self.particle_cell);
+        self.build_with_cells(positions, &mut cells);
+        self.particle_cell = cells;
+    }
+
+    /// [`Self::build`] with the caller's buffer for the particles' cells (dead once the order
+    /// is known: the caller may reuse it, e.g. as reorder scratch).
+    pub fn build_with_cells(&mut self, positions: &[Vec3A], particle_cell: &mut Vec<u32>) {
         let n = positions.len();
         let (lo, hi) = positions
             .par_iter()
@@ -109,10 +117,10 @@ impl NeighbourGrid {
         }
         let ncells = self.rank_of_cell.len();
 
-        self.particle_cell.resize(n, 0);
+        particle_cell.resize(n, 0);
         let (origin, inv, d) = (self.origin, 1.0 / self.cell_size, self.dims);
         let ranks = &self.rank_of_cell;
-        self.particle_cell
+        particle_cell
             .par_iter_mut()
             .zip(positions.par_iter())
             .for_each(|(c, &p)| {
@@ -123,7 +131,7 @@ impl NeighbourGrid {
         // Counting sort by rank: histogram, exclusive prefix sum, stable scatter.
         self.cell_start.clear();
         self.cell_start.resize(ncells + 1, 0);
-        for &c in &self.particle_cell {
+        for &c in particle_cell.iter() {
             self.cell_start[c as usize + 1] += 1;
         }
         for i in 0..ncells {
@@ -132,7 +140,7 @@ impl NeighbourGrid {
         self.order.resize(n, 0);
         self.cursor.clear();
         self.cursor.extend_from_slice(&self.cell_start[..ncells]);
-        for (i, &c) in self.particle_cell.iter().enumerate() {
+        for (i, &c) in particle_cell.iter().enumerate() {
             let slot = &mut self.cursor[c as usize];
             self.order[*slot as usize] = i as u32;
             *slot += 1;
@@ -395,6 +403,17 @@ pub fn permute<T: Copy + Send + Sync>(data: &mut Vec<T>, scratch: &mut Vec<T>, o
     scratch.clear();
     scratch.par_extend(order.par_iter().map(|&o| data[o as usize]));
     std::mem::swap(data, scratch);
+}
+
+/// [`permute`] of an f32 array through a u32 scratch (the bits copied back, unchanged), so
+/// that the 4-byte arrays share one scratch buffer.
+pub fn permute_bits(data: &mut [f32], scratch: &mut Vec<u32>, order: &[u32]) {
+    scratch.clear();
+    scratch.par_extend(order.par_iter().map(|&o| data[o as usize].to_bits()));
+    data.par_iter_mut()
+        .zip(scratch.par_iter())
+        .with_min_len(4096)
+        .for_each(|(d, &s)| *d = f32::from_bits(s));
 }
 
 #[cfg(test)]
