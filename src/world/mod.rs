@@ -4,6 +4,7 @@
 
 pub mod emitter;
 pub mod fluid_mesh;
+mod release_memory;
 pub mod size;
 pub mod walls;
 
@@ -42,7 +43,15 @@ fn v3(a: [f64; 3]) -> DVec3 {
 }
 
 impl Simulation {
+    /// The simulation of `scene`, ready for its first step; the memory the set-up used and
+    /// freed is given back to the system.
     pub fn from_scene(scene: &Scene) -> Result<Simulation> {
+        let simulation = Self::assemble(scene);
+        release_memory::release_freed_memory();
+        simulation
+    }
+
+    fn assemble(scene: &Scene) -> Result<Simulation> {
         let sim = &scene.simulation;
         let res = Resolution::new(sim.particle_radius, scene.fluid.density);
         // Walls first: the fluid lattice is cut against them.
@@ -209,6 +218,7 @@ fn make_params(scene: &Scene, res: &Resolution, sound_speed: f64, wall_gap: f64)
             min_iterations: sim.min_iterations,
             max_iterations: sim.max_iterations,
             max_time_step: sim.max_time_step as f32,
+            pair_cache_bytes: (sim.pair_cache_mb * (1u64 << 20) as f64) as usize,
         },
     }
 }
