@@ -33,6 +33,8 @@ pub struct BenchOptions {
     /// its 27k case (dt = 0.5 ms at r = 0.02) for WCSPH, and the CFL rule for DFSPH.
     pub dt: Option<f64>,
     pub solver: SolverKind,
+    /// DFSPH's `pair_cache_mb` (`None`: the scene default).
+    pub pair_cache_mb: Option<f64>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -72,6 +74,8 @@ pub struct BenchReport {
     /// Heap bytes per particle after the steps, by owner; the resident set above holds them
     /// and what the allocator kept of freed set-up memory.
     pub bytes_per_particle: MemorySplit,
+    /// The same after the timed step whose heap was largest.
+    pub peak_bytes_per_particle: MemorySplit,
     /// Wall-clock seconds to build the scene (walls, lattice, solver) before the first step.
     pub setup_seconds: f64,
     pub wall_voxels: usize,
@@ -93,9 +97,11 @@ pub struct MemorySplit {
     pub neighbour_grid: f64,
     /// The walls' discrete boundaries.
     pub walls: f64,
-    /// The step buffers: reorder scratch, guard start positions, the pressure solver's and
-    /// the boundary models' per-particle arrays.
+    /// The step buffers: the grid's cells and reorder scratch, the pressure solver's and the
+    /// boundary models' per-particle arrays; the pair cache included.
     pub solver_buffers: f64,
+    /// Of the solver buffers, DFSPH's cache of neighbour pairs.
+    pub pair_cache: f64,
 }
 
 impl MemorySplit {
@@ -106,7 +112,12 @@ impl MemorySplit {
 
 /// The dam-break scene with `n^3` fluid particles at spacing `FLUID_EDGE / n`, run by `solver`
 /// at the fixed step `dt` (`None`: the solver's own rule).
-pub fn dam_break_scene(n: usize, dt: Option<f64>, solver: SolverKind) -> Result<Scene> {
+pub fn dam_break_scene(
+    n: usize,
+    dt: Option<f64>,
+    solver: SolverKind,
+    pair_cache_mb: Option<f64>,
+) -> Result<Scene> {
     let r = FLUID_EDGE / (2.0 * n as f64);
     let c = (7.0 * STIFFNESS / RHO0).sqrt();
     let (x0, z0) = (2.0 * r, 2.0 * r);
@@ -114,9 +125,10 @@ pub fn dam_break_scene(n: usize, dt: Option<f64>, solver: SolverKind) -> Result<
     let e = FLUID_EDGE;
     let time_step = dt.map_or("\"auto\"".to_string(), |dt| format!("{dt:e}"));
     let solver = solver.name();
+    let cache = pair_cache_mb.map_or(String::new(), |mb| format!("pair_cache_mb = {mb:e}\n"));
     let text = format!(
         "[simulation]\nparticle_radius = {r:e}\ntime_step = {time_step}\nsolver = \"{solver}\"\n\
-         gravity = [0.0, 0.0, -9.81]\n[fluid]\ndensity = {RHO0:e}\nviscosity = 0.01\nspeed_of_sound = {c:e}\n\
+         gravity = [0.0, 0.0, -9.81]\n{cache}[fluid]\ndensity = {RHO0:e}\nviscosity = 0.01\nspeed_of_sound = {c:e}\n\
          [[fluid_block]]\nmin = [{x0:e}, {y0:e}, {z0:e}]\nmax = [{:e}, {:e}, {:e}]\n\
          [[wall]]\nbox = {{ min = [0.0, 0.0, 0.0], max = [4.0, 1.5, 3.0] }}\n",
         x0 + e,
@@ -171,7 +183,8 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
         "--dt must be a positive number"
     );
     let setup_start = Instant::now();
-    let mut sim = Simulation::from_scene(&dam_break_scene(n, dt, opts.solver)?)?;
+    let scene = dam_break_scene(n, dt, opts.solver, opts.pair_cache_mb)?;
+    let mut sim = Simulation::from_scene(&scene)?;
     let setup_seconds = setup_start.elapsed().as_secs_f64();
     let setup_peak = status_bytes("VmHWM:");
     let steps_peak_known = reset_peak_rss();
@@ -181,15 +194,31 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
     sim.solver.timings = PhaseTimes::default();
     let stats_before = sim.solver.solve_stats().unwrap_or_default();
     let particles = sim.solver.particles.len();
-    let cpu_start = cpu_seconds();
+    let per_particle = |bytes: usize| bytes as f64 / particles.max(1) as f64;
+    let split = |sim: &Simulation| {
+        let solver = &sim.solver;
+        let wall_bytes: usize = solver.walls.iter().map(|w| w.boundary.heap_bytes()).sum();
+        MemorySplit {
+            particles: per_particle(solver.particles.heap_bytes()),
+            neighbour_grid: per_particle(solver.grid_bytes()),
+            walls: per_particle(wall_bytes),
+            solver_buffers: per_particle(solver.buffer_bytes()),
+            pair_cache: per_particle(solver.pair_cache_bytes()),
+        }
+    };
+    let mut peak_split = MemorySplit::default();
     let mut simulated = 0.0;
-    let mut step_seconds: Vec<f64> = (0..opts.steps)
-        .map(|_| {
-            let start = Instant::now();
-            simulated += sim.step(f32::MAX) as f64;
-            start.elapsed().as_secs_f64()
-        })
-        .collect();
+    let mut step_seconds = Vec::with_capacity(opts.steps);
+    let cpu_start = cpu_seconds();
+    for _ in 0..opts.steps {
+        let start = Instant::now();
+        simulated += sim.step(f32::MAX) as f64;
+        step_seconds.push(start.elapsed().as_secs_f64());
+        let now = split(&sim);
+        if now.total() > peak_split.total() {
+            peak_split = now;
+        }
+    }
     let stats = sim.solver.solve_stats().unwrap_or_default();
     let per_step = |after: u64, before: u64| (after - before) as f64 / opts.steps as f64;
     let cpu_per_step = (cpu_seconds() - cpu_start) / opts.steps as f64;
@@ -206,7 +235,7 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
     let walls = &sim.solver.walls;
     let wall_bytes: usize = walls.iter().map(|w| w.boundary.heap_bytes()).sum();
     let wall_voxels: usize = walls.iter().map(|w| w.boundary.voxel_count()).sum();
-    let per_particle = |bytes: u64| bytes as f64 / particles.max(1) as f64;
+    let per_byte = |bytes: u64| per_particle(bytes as usize);
     Ok(BenchReport {
         solver: opts.solver.name(),
         particles,
@@ -229,16 +258,12 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport> {
             stats_before.divergence_iterations,
         ),
         peak_rss_bytes: peak,
-        peak_rss_bytes_per_particle: per_particle(peak),
-        setup_peak_bytes_per_particle: per_particle(setup_peak),
-        steps_peak_bytes_per_particle: per_particle(steps_peak),
-        rss_bytes_per_particle: per_particle(resident),
-        bytes_per_particle: MemorySplit {
-            particles: per_particle(sim.solver.particles.heap_bytes() as u64),
-            neighbour_grid: per_particle(sim.solver.grid_bytes() as u64),
-            walls: per_particle(wall_bytes as u64),
-            solver_buffers: per_particle(sim.solver.buffer_bytes() as u64),
-        },
+        peak_rss_bytes_per_particle: per_byte(peak),
+        setup_peak_bytes_per_particle: per_byte(setup_peak),
+        steps_peak_bytes_per_particle: per_byte(steps_peak),
+        rss_bytes_per_particle: per_byte(resident),
+        bytes_per_particle: split(&sim),
+        peak_bytes_per_particle: peak_split,
         setup_seconds,
         wall_voxels,
         wall_bytes,
@@ -295,15 +320,20 @@ impl BenchReport {
             self.rss_bytes_per_particle,
             self.load_average
         );
-        let m = &self.bytes_per_particle;
-        println!(
-            "heap bytes per particle after the steps: {:.0} = particles {:.0} + neighbour grid {:.0} + walls {:.0} + solver buffers {:.0}",
-            m.total(),
-            m.particles,
-            m.neighbour_grid,
-            m.walls,
-            m.solver_buffers
-        );
+        for (when, m) in [
+            ("after the steps", &self.bytes_per_particle),
+            ("at the largest step", &self.peak_bytes_per_particle),
+        ] {
+            println!(
+                "heap bytes per particle {when}: {:.0} = particles {:.0} + neighbour grid {:.0} + walls {:.0} + solver buffers {:.0} (pair cache {:.0})",
+                m.total(),
+                m.particles,
+                m.neighbour_grid,
+                m.walls,
+                m.solver_buffers,
+                m.pair_cache
+            );
+        }
         println!(
             "walls: {} voxels, {:.1} MB = {:.0} bytes per voxel, {} candidate-list patterns",
             self.wall_voxels,

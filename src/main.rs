@@ -85,6 +85,9 @@ enum Command {
         /// The pressure solver: wcsph (fixed step) or dfsph (its CFL rule unless --dt is given).
         #[arg(long, default_value = "wcsph", value_parser = parse_solver)]
         solver: SolverKind,
+        /// DFSPH: most MiB its cache of neighbour pairs takes ([simulation] pair_cache_mb).
+        #[arg(long)]
+        pair_cache_mb: Option<f64>,
     },
     /// Draw PNG pictures of a run's frames: DIR/render/<view>_NNNNN.png (default: the last frame).
     Render {
@@ -165,6 +168,7 @@ fn real_main() -> Result<ExitCode> {
             threads,
             json,
             solver,
+            pair_cache_mb,
         } => {
             init_threads(threads)?;
             let report = run_bench(&BenchOptions {
@@ -173,6 +177,7 @@ fn real_main() -> Result<ExitCode> {
                 warmup,
                 dt,
                 solver,
+                pair_cache_mb,
             })?;
             if json {
                 println!("{}", serde_json::to_string(&report)?);

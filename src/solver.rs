@@ -172,6 +172,11 @@ impl Solver {
                 .sum::<usize>()
     }
 
+    /// Of [`Self::buffer_bytes`], those of the pressure solver's cache of neighbour pairs.
+    pub fn pair_cache_bytes(&self) -> usize {
+        self.solver_ref().pair_cache_bytes()
+    }
+
     /// The total force each wall exerted on the fluid in the last step, in the walls' order:
     /// the sum over particles of m times that wall's acceleration (its pressure and friction
     /// terms), from the step's wall samples, densities and pressures at the positions the step

@@ -56,11 +56,9 @@ use rayon::prelude::*;
 use super::{PressureSolver, SolveStats, StepContext, StepStages};
 use crate::boundary::{FluidParticle, WallContext};
 use crate::sph::neighbours::{permute, Neighbourhood};
+use crate::sph::pairs::{PairGeometry, PairList, PairScratch, BLOCK};
 use crate::sph::params::Params;
 use crate::sph::particles::Particles;
-
-/// Particles per block of the pair list (one parallel task each).
-const BLOCK: usize = 512;
 
 /// 1 / alpha below this (a particle without neighbours or walls): no correction.
 const MIN_DENOMINATOR: f32 = 1e-9;
@@ -69,30 +67,6 @@ const MIN_DENOMINATOR: f32 = 1e-9;
 /// 0.00025 in its units), and of the divergence solve's sum beta, times rho0 (its 0.5).
 const WARM_LIMIT_DENSITY: f32 = 2.5e-4;
 const WARM_LIMIT_DIVERGENCE: f32 = 0.5;
-
-/// One neighbour j of particle i within h.
-#[derive(Clone, Copy, Default)]
-struct Pair {
-    j: u32,
-    /// x_i - x_j.
-    r: Vec3,
-    /// m g_poly6(r): m grad W_poly6(r_ij) = -ws r.
-    ws: f32,
-}
-
-/// The pairs of `BLOCK` consecutive particles.
-#[derive(Default)]
-struct PairBlock {
-    /// Particle k of the block has pairs `start[k]..start[k + 1]`.
-    start: Vec<u32>,
-    pairs: Vec<Pair>,
-}
-
-impl PairBlock {
-    fn of(&self, k: usize) -> &[Pair] {
-        &self.pairs[self.start[k] as usize..self.start[k + 1] as usize]
-    }
-}
 
 /// DFSPH's per-particle data.
 #[derive(Default)]
@@ -111,7 +85,8 @@ pub struct Dfsph {
     warm_density: Vec<f32>,
     warm_divergence: Vec<f32>,
     scratch: Vec<f32>,
-    blocks: Vec<PairBlock>,
+    /// The step's neighbour pairs (cached within `pair_cache_mb`).
+    pairs: PairList,
     /// The last step's rule value (before any cut to land on a frame).
     previous_dt: f32,
     stats: SolveStats,
@@ -139,8 +114,6 @@ impl Dfsph {
 
     /// Densities, gradient moments, the pair list and alpha.
     fn densities_and_factors(&mut self, particles: &mut Particles, ctx: &StepContext) {
-        let (k, prm) = (ctx.kernels, ctx.params);
-        let (mass, h) = (prm.mass, prm.h);
         let n = particles.len();
         let walls = ctx.wall_contexts();
         sum_densities(particles, ctx, &walls);
@@ -148,21 +121,16 @@ impl Dfsph {
         self.alpha.resize(n, 0.0);
         self.wall_grad.resize(n, Vec3A::ZERO);
         self.wall_flux.resize(n, 0.0);
-        self.blocks
-            .resize_with(n.div_ceil(BLOCK), PairBlock::default);
-        let h2 = h * h;
-        self.blocks
-            .par_iter_mut()
+        let budget = ctx.params.dfsph.pair_cache_bytes;
+        self.pairs
+            .find(n, pair_geometry(pos, ctx), budget)
             .zip(self.alpha.par_chunks_mut(BLOCK))
             .zip(self.wall_grad.par_chunks_mut(BLOCK))
             .zip(self.wall_flux.par_chunks_mut(BLOCK))
             .enumerate()
             .for_each_init(
-                Neighbourhood::default,
-                |nb, (b, (((block, alpha), wall_grad), wall_flux))| {
-                    block.start.clear();
-                    block.pairs.clear();
-                    block.start.push(0);
+                PairScratch::default,
+                |scratch, (b, (((mut block, alpha), wall_grad), wall_flux))| {
                     for (kk, ((alpha, wg), wf)) in alpha
                         .iter_mut()
                         .zip(wall_grad.iter_mut())
@@ -171,22 +139,11 @@ impl Dfsph {
                     {
                         let i = b * BLOCK + kk;
                         let xi = pos[i];
-                        nb.gather(ctx.grid, pos, i);
-                        nb.within(xi, h2, i);
                         let (mut g_force, mut cross) = (Vec3::ZERO, 0.0);
-                        for &slot in nb.hits() {
-                            let j = nb.index()[slot as usize] as usize;
-                            if j == i {
-                                continue; // padding
-                            }
-                            let r = Vec3::from(xi - pos[j]);
-                            let r2 = r.length_squared();
-                            let ws = mass * k.poly6.grad_over_r(r2);
-                            g_force -= ws * r;
-                            cross += ws * ws * r2;
-                            block.pairs.push(Pair { j: j as u32, r, ws });
+                        for p in block.of(i, scratch) {
+                            g_force -= p.ws * p.r;
+                            cross += p.ws * p.ws * p.r.length_squared();
                         }
-                        block.start.push(block.pairs.len() as u32);
                         let (mut grad, mut flux) = (Vec3A::ZERO, 0.0);
                         for (wall, wctx) in ctx.walls.iter().zip(&walls) {
                             let (g, f) = wall.model.density_gradient(i, xi, wctx);
@@ -214,16 +171,16 @@ impl Dfsph {
         let rho0 = ctx.params.rho0;
         let (wall_grad, wall_flux) = (&self.wall_grad, &self.wall_flux);
         self.source.resize(vel.len(), 0.0);
-        self.blocks
-            .par_iter()
+        self.pairs
+            .blocks(pair_geometry(&particles.pos, ctx))
             .zip(self.source.par_chunks_mut(BLOCK))
             .enumerate()
-            .for_each(|(b, (block, source))| {
+            .for_each_init(PairScratch::default, |scratch, (b, (block, source))| {
                 for (kk, s) in source.iter_mut().enumerate() {
                     let i = b * BLOCK + kk;
                     let vi = Vec3::from(vel[i]);
                     let mut rate = 0.0;
-                    for p in block.of(kk) {
+                    for p in block.of(i, scratch) {
                         rate -= p.ws * (vi - Vec3::from(vel[p.j as usize])).dot(p.r);
                     }
                     rate += wall_grad[i].dot(vel[i]) - wall_flux[i];
@@ -241,18 +198,18 @@ impl Dfsph {
     }
 
     /// v_i -= sum_j m c_ij (beta_i + beta_j) grad W_spiky + beta_i grad F_i, with `self.beta`.
-    fn apply_beta(&self, particles: &mut Particles) {
+    fn apply_beta(&self, particles: &mut Particles, ctx: &StepContext) {
         let (beta, wall_grad) = (&self.beta, &self.wall_grad);
-        self.blocks
-            .par_iter()
+        self.pairs
+            .blocks(pair_geometry(&particles.pos, ctx))
             .zip(particles.vel.par_chunks_mut(BLOCK))
             .enumerate()
-            .for_each(|(b, (block, vel))| {
+            .for_each_init(PairScratch::default, |scratch, (b, (block, vel))| {
                 for (kk, v) in vel.iter_mut().enumerate() {
                     let i = b * BLOCK + kk;
                     let bi = beta[i];
                     let mut dv = Vec3::ZERO;
-                    for p in block.of(kk) {
+                    for p in block.of(i, scratch) {
                         dv += (p.ws * (bi + beta[p.j as usize])) * p.r;
                     }
                     *v += Vec3A::from(dv) - wall_grad[i] * bi;
@@ -297,7 +254,7 @@ impl Dfsph {
                 };
                 *w = *beta; // the sum of this step's beta, from the warm start on
             });
-        self.apply_beta(particles);
+        self.apply_beta(particles, ctx);
         self.update_source(particles, ctx, solve, dt);
         let mut error = self.mean_source();
         let mut iterations = 0;
@@ -313,7 +270,7 @@ impl Dfsph {
                     *beta = scale * a * s;
                     *w += *beta;
                 });
-            self.apply_beta(particles);
+            self.apply_beta(particles, ctx);
             self.update_source(particles, ctx, solve, dt);
             error = self.mean_source();
             iterations += 1;
@@ -357,16 +314,16 @@ impl PressureSolver for Dfsph {
             pos, vel, rho, acc, ..
         } = particles;
         let walls = ctx.wall_contexts();
-        self.blocks
-            .par_iter()
+        self.pairs
+            .blocks(pair_geometry(pos, ctx))
             .zip(acc.par_chunks_mut(BLOCK))
             .enumerate()
-            .for_each(|(b, (block, acc))| {
+            .for_each_init(PairScratch::default, |scratch, (b, (block, acc))| {
                 for (kk, a) in acc.iter_mut().enumerate() {
                     let i = b * BLOCK + kk;
                     let (vi, rho_i) = (vel[i], rho[i]);
                     let (mut visc, mut art) = (Vec3A::ZERO, Vec3A::ZERO);
-                    for p in block.of(kk) {
+                    for p in block.of(i, scratch) {
                         let j = p.j as usize;
                         let len = p.r.length().max(1e-9);
                         visc += (vel[j] - vi) * (k.visc.lap(len) / rho[j]);
@@ -402,12 +359,13 @@ impl PressureSolver for Dfsph {
             + self.warm_density.capacity()
             + self.warm_divergence.capacity()
             + self.scratch.capacity();
-        let pairs: usize = self
-            .blocks
-            .iter()
-            .map(|b| b.pairs.capacity() * std::mem::size_of::<Pair>() + b.start.capacity() * 4)
-            .sum();
-        floats * f + self.wall_grad.capacity() * std::mem::size_of::<Vec3A>() + pairs
+        floats * f
+            + self.wall_grad.capacity() * std::mem::size_of::<Vec3A>()
+            + self.pairs.heap_bytes()
+    }
+
+    fn pair_cache_bytes(&self) -> usize {
+        self.pairs.heap_bytes()
     }
 
     fn step(&mut self, s: &mut dyn StepStages, max_dt: f32) -> f32 {
@@ -468,6 +426,17 @@ impl PressureSolver for Dfsph {
 
     fn solve_stats(&self) -> Option<SolveStats> {
         Some(self.stats)
+    }
+}
+
+/// What the step's pairs are found and computed from.
+fn pair_geometry<'a>(pos: &'a [Vec3A], ctx: &StepContext<'a>) -> PairGeometry<'a> {
+    PairGeometry {
+        pos,
+        grid: ctx.grid,
+        h: ctx.params.h,
+        poly6: ctx.kernels.poly6,
+        mass: ctx.params.mass,
     }
 }
 

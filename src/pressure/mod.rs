@@ -106,6 +106,11 @@ pub trait PressureSolver: Send + Sync {
     /// Heap bytes of the solver's per-particle buffers.
     fn heap_bytes(&self) -> usize;
 
+    /// Of [`Self::heap_bytes`], those of a cache of neighbour pairs ([`crate::sph::pairs`]).
+    fn pair_cache_bytes(&self) -> usize {
+        0
+    }
+
     /// One step of at most `max_dt` seconds through the solver's stages (the
     /// [`StepStages`]); returns the step taken. The default is the explicit
     /// step: neighbour search, wall query, [`Self::compute_densities`],

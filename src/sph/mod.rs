@@ -5,6 +5,7 @@
 pub mod eos;
 pub mod kernels;
 pub mod neighbours;
+pub mod pairs;
 pub mod params;
 pub mod particles;
 pub mod resolution;

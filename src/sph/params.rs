@@ -61,7 +61,11 @@ impl SolverKind {
     }
 }
 
-/// DFSPH's stopping rules and step cap (`[simulation]` keys of the same names).
+/// The default of `[simulation] pair_cache_mb` (MiB).
+pub const DEFAULT_PAIR_CACHE_MB: usize = 16;
+
+/// DFSPH's stopping rules, step cap and pair cache (`[simulation]` keys of the same names;
+/// the cache's in MiB).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DfsphParams {
     /// Stop the constant-density solve when the mean predicted compression (rho* - rho0)/rho0
@@ -76,6 +80,9 @@ pub struct DfsphParams {
     pub max_iterations: u32,
     /// Upper bound of the CFL step (s).
     pub max_time_step: f32,
+    /// Most bytes the cache of neighbour pairs may take ([`crate::sph::pairs`]); the pairs
+    /// beyond it are found again in every pass over them.
+    pub pair_cache_bytes: usize,
 }
 
 impl Default for DfsphParams {
@@ -86,6 +93,7 @@ impl Default for DfsphParams {
             min_iterations: 2,
             max_iterations: 100,
             max_time_step: 0.005,
+            pair_cache_bytes: DEFAULT_PAIR_CACHE_MB << 20,
         }
     }
 }

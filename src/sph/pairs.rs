@@ -1,0 +1,561 @@
+//! The neighbour pairs within h of one step, for a solver that visits them many times
+//! (DFSPH's density pass, its Jacobi iterations and its viscosity pass).
+//!
+//! A pair is the neighbour's index j, r_ij = x_i - x_j and the poly6 factor
+//! ws = m |grad W_poly6(r_ij)| / r. The positions do not move while the pairs are used, so
+//! r and ws are recomputed from them, bit for bit as they were found, and only which
+//! particles are neighbours needs keeping. A particle's neighbours are found among the
+//! particles of the 27 grid cells around its cell ([`Neighbourhood`]: about 216 candidates at
+//! h = 4r, of which about 34 are within h). The particles are taken in blocks of [`BLOCK`]
+//! consecutive (sorted) particles, and a block keeps its pairs in one of two forms:
+//!
+//! - [`Form::Indices`]: each neighbour's index, 4 bytes a pair (about 140 bytes a particle);
+//! - [`Form::Bits`]: one bit per candidate (about 27 bytes a particle); a pass over the pairs
+//!   lists the cell's candidates again (shared by the cell's particles) and reads the bits,
+//!   which spares the distance tests but not the listing.
+//!
+//! The cache takes at most a budget of bytes (`[simulation] pair_cache_mb`): indices when the
+//! last step's pairs fit it as indices, else bits; the blocks beyond the budget keep nothing,
+//! and their pairs are found again with the distance tests each time they are visited, as the
+//! first pass found them. Every form gives a particle's pairs in the same order with the same
+//! values, so the budget changes the speed and the memory, never a result.
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use glam::{Vec3, Vec3A};
+use rayon::prelude::*;
+
+use super::kernels::Poly6;
+use super::neighbours::{NeighbourGrid, Neighbourhood};
+
+/// Particles per block (one parallel task each).
+pub const BLOCK: usize = 512;
+
+/// One neighbour j of particle i within h.
+#[derive(Clone, Copy, Debug)]
+pub struct Pair {
+    pub j: u32,
+    /// x_i - x_j.
+    pub r: Vec3,
+    /// m g_poly6(r): m grad W_poly6(r_ij) = -ws r.
+    pub ws: f32,
+}
+
+/// What the pairs are found and computed from: the sorted positions, their grid, h^2, the
+/// poly6 kernel and the particle mass.
+#[derive(Clone, Copy)]
+pub struct PairGeometry<'a> {
+    pub pos: &'a [Vec3A],
+    pub grid: &'a NeighbourGrid,
+    pub h: f32,
+    pub poly6: Poly6,
+    pub mass: f32,
+}
+
+impl PairGeometry<'_> {
+    /// The pair of `i` (at `xi`) and `j`.
+    #[inline(always)]
+    fn pair(&self, xi: Vec3A, j: u32) -> Pair {
+        let r = Vec3::from(xi - self.pos[j as usize]);
+        let ws = self.mass * self.poly6.grad_over_r(r.length_squared());
+        Pair { j, r, ws }
+    }
+
+    /// The neighbours of `i` within h (itself excluded) into `js`, in the order of the
+    /// neighbourhood's search.
+    fn find(&self, i: usize, nb: &mut Neighbourhood, js: &mut Vec<u32>) {
+        nb.gather(self.grid, self.pos, i);
+        nb.within(self.pos[i], self.h * self.h, i);
+        js.extend(
+            nb.hits()
+                .iter()
+                .map(|&slot| nb.index()[slot as usize])
+                .filter(|&j| j as usize != i), // the padding
+        );
+    }
+}
+
+/// How a block keeps its pairs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Form {
+    /// Nothing: the pairs are found again with the distance tests.
+    #[default]
+    None,
+    /// Particle k of the block has neighbours `j[start[k]..start[k + 1]]`.
+    Indices,
+    /// One bit per candidate of each particle's cell, one run per particle in order, packed
+    /// into words.
+    Bits,
+}
+
+/// One block's cached pairs.
+#[derive(Default)]
+struct CachedBlock {
+    form: Form,
+    start: Vec<u32>,
+    j: Vec<u32>,
+    bits: Vec<u64>,
+}
+
+impl CachedBlock {
+    fn bytes(&self) -> usize {
+        (self.start.capacity() + self.j.capacity()) * std::mem::size_of::<u32>()
+            + self.bits.capacity() * std::mem::size_of::<u64>()
+    }
+
+    /// Empties the block for `form`, keeping that form's buffers.
+    fn reset(&mut self, form: Form) {
+        let keep = std::mem::take(self);
+        if form == Form::Indices {
+            self.start = keep.start;
+            self.j = keep.j;
+            self.start.clear();
+            self.j.clear();
+            self.start.push(0);
+        } else if form == Form::Bits {
+            self.bits = keep.bits;
+            self.bits.clear();
+        }
+    }
+
+    /// Sets bit `at`, growing the words as needed.
+    fn set(&mut self, at: usize) {
+        let word = at / 64;
+        if word >= self.bits.len() {
+            self.bits.resize(word + 1, 0);
+        }
+        self.bits[word] |= 1 << (at % 64);
+    }
+
+    /// The 64 bits from bit `at` on (zeros past the end).
+    #[inline(always)]
+    fn word_at(&self, at: usize) -> u64 {
+        let (word, shift) = (at / 64, at % 64);
+        let lo = self.bits.get(word).map_or(0, |w| w >> shift);
+        if shift == 0 {
+            return lo;
+        }
+        lo | self.bits.get(word + 1).map_or(0, |w| w << (64 - shift))
+    }
+
+    /// Frees the slack of the pushes' doubling, leaving a little room to grow.
+    fn trim(&mut self) {
+        fn trim<T>(v: &mut Vec<T>) {
+            let len = v.len();
+            if v.capacity() > len + len / 8 {
+                v.shrink_to(len + len / 16);
+            }
+        }
+        trim(&mut self.start);
+        trim(&mut self.j);
+        trim(&mut self.bits);
+    }
+}
+
+/// Neighbours per particle assumed before a step has counted them (h = 4r: about 34 at rest).
+const ASSUMED_NEIGHBOURS: usize = 40;
+
+/// The step's pairs, cached per block within a byte budget.
+#[derive(Default)]
+pub struct PairList {
+    blocks: Vec<CachedBlock>,
+    /// Bytes the blocks found so far claimed (the cached ones, and the first that did not fit).
+    used: AtomicUsize,
+    /// Pairs the last [`Self::find`] found.
+    pairs: AtomicUsize,
+}
+
+/// A thread's scratch for finding and listing pairs.
+#[derive(Default)]
+pub struct PairScratch {
+    nb: Neighbourhood,
+    js: Vec<u32>,
+    /// The candidates of the cell `cell` (sorted-index range), in the neighbourhood's order.
+    candidates: Vec<u32>,
+    cell: std::ops::Range<usize>,
+    /// The next particle a block of bits expects, and where its bits begin.
+    next: usize,
+    bit: usize,
+}
+
+impl PairScratch {
+    /// Lists the candidates of the cell of sorted particle `i`, unless they are listed.
+    fn list_candidates(&mut self, g: &PairGeometry, i: usize) {
+        if self.cell.contains(&i) {
+            return;
+        }
+        let p = g.pos[i];
+        self.cell = g.grid.cell_range(p);
+        self.candidates.clear();
+        let candidates = &mut self.candidates;
+        g.grid
+            .for_each_neighbour_range(p, |s, e| candidates.extend(s as u32..e as u32));
+    }
+}
+
+/// The neighbourhood's candidates without its padding.
+fn candidate_count(nb: &Neighbourhood) -> usize {
+    let index = nb.index();
+    index.len() - index.iter().rev().take_while(|&&j| j == u32::MAX).count()
+}
+
+impl PairList {
+    /// Heap bytes of the cache.
+    pub fn heap_bytes(&self) -> usize {
+        self.blocks.iter().map(CachedBlock::bytes).sum::<usize>()
+            + self.blocks.capacity() * std::mem::size_of::<CachedBlock>()
+    }
+
+    /// Particles whose pairs are cached in each form: (indices, bits).
+    pub fn cached_particles(&self) -> (usize, usize) {
+        let count = |form| self.blocks.iter().filter(|b| b.form == form).count() * BLOCK;
+        (count(Form::Indices), count(Form::Bits))
+    }
+
+    /// Finds the pairs of `n` particles anew (the positions moved), block by block in
+    /// parallel: each [`PairFinder`] finds the pairs of its particles and, when done, keeps
+    /// them if the cache then holds at most `budget` bytes; as indices if the last step's
+    /// pairs fit the budget so, else as bits. The blocks a thread reaches after the budget is
+    /// spent keep nothing.
+    pub fn find<'a>(
+        &'a mut self,
+        n: usize,
+        geometry: PairGeometry<'a>,
+        budget: usize,
+    ) -> impl IndexedParallelIterator<Item = PairFinder<'a>> + 'a {
+        let last = *self.pairs.get_mut();
+        let pairs = if last > 0 {
+            last
+        } else {
+            ASSUMED_NEIGHBOURS * n
+        };
+        // 4 bytes a pair and a particle, with the slack `CachedBlock::trim` may leave
+        let as_indices = (pairs + n) * 4 * 17 / 16;
+        let form = if as_indices <= budget {
+            Form::Indices
+        } else {
+            Form::Bits
+        };
+        self.blocks
+            .resize_with(n.div_ceil(BLOCK), CachedBlock::default);
+        *self.used.get_mut() = 0;
+        *self.pairs.get_mut() = 0;
+        let (used, found) = (&self.used, &self.pairs);
+        self.blocks
+            .par_iter_mut()
+            .enumerate()
+            .map(move |(b, block)| {
+                let form = if used.load(Ordering::Relaxed) < budget {
+                    form
+                } else {
+                    Form::None
+                };
+                block.reset(form);
+                PairFinder {
+                    next: b * BLOCK,
+                    end: n.min((b + 1) * BLOCK),
+                    bit: 0,
+                    pairs: 0,
+                    block,
+                    form,
+                    geometry,
+                    used,
+                    found,
+                    budget,
+                }
+            })
+    }
+
+    /// The blocks of the pairs found last, for a parallel loop over them (zipped with the
+    /// per-particle arrays in chunks of [`BLOCK`]).
+    pub fn blocks<'a>(
+        &'a self,
+        geometry: PairGeometry<'a>,
+    ) -> impl IndexedParallelIterator<Item = BlockPairs<'a>> + 'a {
+        self.blocks
+            .par_iter()
+            .enumerate()
+            .map(move |(b, block)| BlockPairs {
+                first: b * BLOCK,
+                block,
+                geometry,
+            })
+    }
+}
+
+/// Finds the pairs of one block's particles, which must be asked for in increasing order, all
+/// of them; when it is dropped the block keeps them if the budget has room.
+pub struct PairFinder<'a> {
+    /// The particle expected next, the block's end, and where the next particle's bits begin.
+    next: usize,
+    end: usize,
+    bit: usize,
+    /// Pairs found in this block.
+    pairs: usize,
+    block: &'a mut CachedBlock,
+    /// The form the pairs are recorded in (the budget had room when the block began).
+    form: Form,
+    geometry: PairGeometry<'a>,
+    used: &'a AtomicUsize,
+    found: &'a AtomicUsize,
+    budget: usize,
+}
+
+impl PairFinder<'_> {
+    /// The pairs of particle `i`.
+    pub fn of<'s>(
+        &'s mut self,
+        i: usize,
+        scratch: &'s mut PairScratch,
+    ) -> impl Iterator<Item = Pair> + 's {
+        let g = self.geometry;
+        scratch.js.clear();
+        g.find(i, &mut scratch.nb, &mut scratch.js);
+        self.pairs += scratch.js.len();
+        if i != self.next {
+            self.form = Form::None; // out of order: the block keeps nothing
+        }
+        self.next = i + 1;
+        match self.form {
+            Form::None => {}
+            Form::Indices => {
+                self.block.j.extend_from_slice(&scratch.js);
+                self.block.start.push(self.block.j.len() as u32);
+            }
+            Form::Bits => {
+                for &slot in scratch.nb.hits() {
+                    if scratch.nb.index()[slot as usize] as usize != i {
+                        self.block.set(self.bit + slot as usize);
+                    }
+                }
+                self.bit += candidate_count(&scratch.nb);
+            }
+        }
+        let xi = g.pos[i];
+        scratch.js.iter().map(move |&j| g.pair(xi, j))
+    }
+}
+
+impl Drop for PairFinder<'_> {
+    fn drop(&mut self) {
+        self.found.fetch_add(self.pairs, Ordering::Relaxed);
+        let block = &mut *self.block;
+        if self.form == Form::None || self.next != self.end {
+            block.reset(Form::None); // not recorded, or not every particle was asked for
+            return;
+        }
+        if self.form == Form::Bits {
+            block.bits.resize(self.bit.div_ceil(64), 0);
+        }
+        block.trim();
+        let bytes = block.bytes();
+        // a block that does not fit stays counted: the budget is spent, and the blocks begun
+        // after it keep nothing
+        if self.used.fetch_add(bytes, Ordering::Relaxed) + bytes <= self.budget {
+            block.form = self.form;
+        } else {
+            block.reset(Form::None);
+        }
+    }
+}
+
+/// The pairs of one block of particles, as cached or found anew.
+pub struct BlockPairs<'a> {
+    first: usize,
+    block: &'a CachedBlock,
+    geometry: PairGeometry<'a>,
+}
+
+impl BlockPairs<'_> {
+    /// The pairs of particle `i` of this block, as [`PairFinder::of`] found them; with bits,
+    /// fastest when the block's particles are asked for in increasing order.
+    #[inline]
+    pub fn of<'s>(
+        &'s self,
+        i: usize,
+        scratch: &'s mut PairScratch,
+    ) -> impl Iterator<Item = Pair> + 's {
+        let g = self.geometry;
+        let block = self.block;
+        let js: &[u32] = match block.form {
+            Form::Indices => {
+                let k = i - self.first;
+                &block.j[block.start[k] as usize..block.start[k + 1] as usize]
+            }
+            Form::Bits => {
+                self.read_bits(i, scratch);
+                &scratch.js
+            }
+            Form::None => {
+                scratch.js.clear();
+                g.find(i, &mut scratch.nb, &mut scratch.js);
+                &scratch.js
+            }
+        };
+        let xi = g.pos[i];
+        js.iter().map(move |&j| g.pair(xi, j))
+    }
+
+    /// The neighbours of `i` from the block's bits into `scratch.js`.
+    fn read_bits(&self, i: usize, scratch: &mut PairScratch) {
+        let g = &self.geometry;
+        if i != scratch.next || i == self.first {
+            // where the bits of particle i begin: after those of the block's earlier
+            // particles, one per candidate of each one's cell
+            scratch.bit = 0;
+            for k in self.first..i {
+                scratch.list_candidates(g, k);
+                scratch.bit += scratch.candidates.len();
+            }
+        }
+        scratch.list_candidates(g, i);
+        let PairScratch {
+            js,
+            candidates,
+            bit,
+            next,
+            ..
+        } = scratch;
+        let (count, start) = (candidates.len(), *bit);
+        // into a slice with a local count: pushes would reload the length each time
+        js.resize(count, 0);
+        let mut found = 0;
+        for base in (0..count).step_by(64) {
+            let mut word = self.block.word_at(start + base);
+            if count - base < 64 {
+                word &= (1 << (count - base)) - 1;
+            }
+            while word != 0 {
+                let slot = base + word.trailing_zeros() as usize;
+                js[found] = candidates[slot];
+                found += 1;
+                word &= word - 1;
+            }
+        }
+        js.truncate(found);
+        *bit += count;
+        *next = i + 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sph::neighbours::permute;
+
+    fn lcg(seed: &mut u64) -> f32 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*seed >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    /// Each particle's pairs, each as the bits of j, r and ws.
+    type Listing = Vec<Vec<[u32; 5]>>;
+
+    /// Every particle's pairs as (j, r, ws) bits, from a pass over the blocks after `find`
+    /// with `budget`, and from `find` itself; with the forms the blocks took.
+    fn pairs_with_budget(
+        pos: &[Vec3A],
+        grid: &NeighbourGrid,
+        budget: usize,
+    ) -> (Listing, Listing, Vec<(Form, usize)>) {
+        let g = PairGeometry {
+            pos,
+            grid,
+            h: 0.1,
+            poly6: Poly6::new(0.1),
+            mass: 0.5,
+        };
+        let bits = |p: Pair| {
+            [
+                p.j,
+                p.r.x.to_bits(),
+                p.r.y.to_bits(),
+                p.r.z.to_bits(),
+                p.ws.to_bits(),
+            ]
+        };
+        let mut list = PairList::default();
+        let mut found = Vec::new();
+        for (b, mut finder) in list
+            .find(pos.len(), g, budget)
+            .collect::<Vec<_>>()
+            .into_iter()
+            .enumerate()
+        {
+            let mut scratch = PairScratch::default();
+            for i in b * BLOCK..pos.len().min((b + 1) * BLOCK) {
+                found.push(finder.of(i, &mut scratch).map(bits).collect());
+            }
+        }
+        let blocks: Vec<BlockPairs> = list.blocks(g).collect();
+        let mut listed: Listing = Vec::new();
+        for (b, block) in blocks.iter().enumerate() {
+            let mut scratch = PairScratch::default();
+            for i in b * BLOCK..pos.len().min((b + 1) * BLOCK) {
+                listed.push(block.of(i, &mut scratch).map(bits).collect());
+            }
+        }
+        // out of order, a block of bits finds where each particle's bits begin
+        for (b, block) in blocks.iter().enumerate() {
+            let mut scratch = PairScratch::default();
+            let first = b * BLOCK;
+            for (k, want) in listed[first..pos.len().min(first + BLOCK)]
+                .iter()
+                .enumerate()
+                .rev()
+            {
+                let again: Vec<[u32; 5]> = block.of(first + k, &mut scratch).map(bits).collect();
+                assert_eq!(&again, want, "particle {} out of order", first + k);
+            }
+        }
+        drop(blocks);
+        let forms = list.blocks.iter().map(|b| (b.form, b.bytes())).collect();
+        (found, listed, forms)
+    }
+
+    /// Each form, and a budget that holds only some blocks, lists every particle's pairs
+    /// exactly as the first pass found them (same order, same bits), and those are the
+    /// neighbours within h.
+    #[test]
+    fn every_form_lists_the_pairs_found() {
+        let mut seed = 5;
+        let pts: Vec<Vec3A> = (0..1500)
+            .map(|_| Vec3A::new(lcg(&mut seed), lcg(&mut seed) * 0.5, lcg(&mut seed) * 0.3))
+            .collect();
+        let mut grid = NeighbourGrid::new(0.1);
+        grid.build(&pts);
+        let mut pos = pts;
+        permute(&mut pos, &mut Vec::new(), grid.order());
+        let (reference, listed, forms) = pairs_with_budget(&pos, &grid, 0);
+        assert_eq!(reference, listed);
+        assert!(forms
+            .iter()
+            .all(|&(f, bytes)| f == Form::None && bytes == 0));
+        for (i, pairs) in reference.iter().enumerate() {
+            let mut js: Vec<u32> = pairs.iter().map(|p| p[0]).collect();
+            js.sort_unstable();
+            let brute: Vec<u32> = (0..pos.len() as u32)
+                .filter(|&j| j as usize != i && (pos[j as usize] - pos[i]).length_squared() < 0.01)
+                .collect();
+            assert_eq!(js, brute, "particle {i}");
+        }
+        let pairs: usize = reference.iter().map(Vec::len).sum();
+        // all as indices; all as bits (the first step assumes 40 neighbours a particle, more
+        // than this sparse cloud has); the first block as bits only
+        let as_bits = (pairs + pos.len()) * 4;
+        let (_, _, all_bits) = pairs_with_budget(&pos, &grid, as_bits);
+        let first_block = all_bits[0].1;
+        for (budget, want) in [
+            (usize::MAX, [Form::Indices; 3]),
+            (as_bits, [Form::Bits; 3]),
+            (first_block, [Form::Bits, Form::None, Form::None]),
+        ] {
+            let (found, listed, forms) = pairs_with_budget(&pos, &grid, budget);
+            let forms: Vec<Form> = forms.iter().map(|f| f.0).collect();
+            assert_eq!(forms, want, "budget {budget}");
+            assert_eq!(found, reference, "budget {budget}");
+            assert_eq!(listed, reference, "budget {budget}");
+        }
+    }
+}
