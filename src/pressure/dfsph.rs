@@ -72,11 +72,12 @@ const WARM_LIMIT_DIVERGENCE: f32 = 0.5;
 #[derive(Default)]
 pub struct Dfsph {
     alpha: Vec<f32>,
-    /// Sum over the walls of grad F_i (world frame).
-    wall_grad: Vec<Vec3A>,
+    /// Sum over the walls of grad F_i (world frame; 12 bytes, not a padded Vec3A's 16).
+    wall_grad: Vec<Vec3>,
     /// Sum over the walls of grad F_i . v_wall.
     wall_flux: Vec<f32>,
-    /// The clamped source s_i of the running solve.
+    /// The clamped source s_i of the running solve; between solves the warm starts' reorder
+    /// scratch.
     source: Vec<f32>,
     /// beta_i of the running iteration.
     beta: Vec<f32>,
@@ -84,7 +85,6 @@ pub struct Dfsph {
     /// the divergence solve's sum beta.
     warm_density: Vec<f32>,
     warm_divergence: Vec<f32>,
-    scratch: Vec<f32>,
     /// The step's neighbour pairs (cached within `pair_cache_mb`).
     pairs: PairList,
     /// The last step's rule value (before any cut to land on a frame).
@@ -108,7 +108,7 @@ impl Dfsph {
                 warm.clear();
             }
             warm.resize(n, 0.0);
-            permute(warm, &mut self.scratch, order);
+            permute(warm, &mut self.source, order);
         }
     }
 
@@ -119,7 +119,7 @@ impl Dfsph {
         sum_densities(particles, ctx, &walls);
         let pos = &particles.pos;
         self.alpha.resize(n, 0.0);
-        self.wall_grad.resize(n, Vec3A::ZERO);
+        self.wall_grad.resize(n, Vec3::ZERO);
         self.wall_flux.resize(n, 0.0);
         let budget = ctx.params.dfsph.pair_cache_bytes;
         self.pairs
@@ -157,7 +157,7 @@ impl Dfsph {
                         } else {
                             0.0
                         };
-                        *wg = grad;
+                        *wg = grad3;
                         *wf = flux;
                     }
                 },
@@ -183,7 +183,7 @@ impl Dfsph {
                     for p in block.of(i, scratch) {
                         rate -= p.ws * (vi - Vec3::from(vel[p.j as usize])).dot(p.r);
                     }
-                    rate += wall_grad[i].dot(vel[i]) - wall_flux[i];
+                    rate += Vec3A::from(wall_grad[i]).dot(vel[i]) - wall_flux[i];
                     *s = match solve {
                         Solve::Divergence => rate.max(0.0),
                         Solve::Density => (rho[i] + dt * rate - rho0).max(0.0),
@@ -212,7 +212,7 @@ impl Dfsph {
                     for p in block.of(i, scratch) {
                         dv += (p.ws * (bi + beta[p.j as usize])) * p.r;
                     }
-                    *v += Vec3A::from(dv) - wall_grad[i] * bi;
+                    *v += Vec3A::from(dv) - Vec3A::from(wall_grad[i]) * bi;
                 }
             });
     }
@@ -357,10 +357,9 @@ impl PressureSolver for Dfsph {
             + self.source.capacity()
             + self.beta.capacity()
             + self.warm_density.capacity()
-            + self.warm_divergence.capacity()
-            + self.scratch.capacity();
+            + self.warm_divergence.capacity();
         floats * f
-            + self.wall_grad.capacity() * std::mem::size_of::<Vec3A>()
+            + self.wall_grad.capacity() * std::mem::size_of::<Vec3>()
             + self.pairs.heap_bytes()
     }
 
