@@ -33,10 +33,8 @@ pub struct NearestVoxel {
 /// of lists share a few thousand patterns.
 #[derive(Clone, Debug)]
 pub(super) struct CandidateLists {
-    /// Query cell -> list index.
-    list_of_cell: CellIndex,
-    /// Per list: its first voxel and its pattern.
-    heads: Vec<ListHead>,
+    /// Query cell -> its list's head.
+    heads: CellIndex,
     /// Pattern i is `deltas[pattern_starts[i]..pattern_starts[i + 1]]`: each candidate's voxel
     /// index less the list's first (0 for the first itself), in the list's order.
     pattern_starts: Vec<u32>,
@@ -52,7 +50,7 @@ pub(super) struct CandidateLists {
 /// bit ([`UNIFORM_STENCIL`]) says that the 8 query cells from this one to +1 on each axis have
 /// centres whose nearest voxels share one plane (so a particle amid those centres sees that
 /// plane alone).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct ListHead {
     first: u32,
     pattern: u32,
@@ -72,23 +70,75 @@ const DENSE_FACTOR: usize = 8;
 const BRICK_SHIFT: u32 = 2;
 const BRICK_CELLS: usize = 1 << (3 * BRICK_SHIFT);
 
-/// Query cell -> index of its candidate list. Box tanks and compact meshes fill much of their
-/// bounding box with query cells, and an array over bricks of 4 x 4 x 4 cells is then both
-/// smaller and faster (no hashing, neighbouring cells close in memory) than a hash map, and
-/// leaves out the bricks without query cells (a tank's inside); sparse layouts (a long
+/// Query cell -> the head of its candidate list. Box tanks and compact meshes fill much of
+/// their bounding box with query cells, and an array over bricks of 4 x 4 x 4 cells is then
+/// both smaller and faster (no hashing, neighbouring cells close in memory) than a hash map,
+/// and leaves out the bricks without query cells (a tank's inside); sparse layouts (a long
 /// diagonal mesh) keep the map.
+///
+/// In a brick a head takes 4 bytes ([`PackedHead`]): its first voxel as a 16-bit difference
+/// from the brick's least first voxel (voxels are numbered in cell order, so the query cells
+/// of a brick see nearby voxels) and a 15-bit pattern index with the uniform-stencil flag. A
+/// head that does not fit (a brick whose cells see voxels far apart in the numbering, as
+/// where a tank's floor meets its walls, or more than 2^15 patterns) sits in `wide`.
 #[derive(Clone, Debug)]
 enum CellIndex {
     /// `bricks` over the bricks from cell `min` ((z, y, x)-major, `dims` bricks): the brick's
-    /// slot in `lists`, `u32::MAX` for a brick without query cells. A slot holds the list
-    /// index of each of its cells ((z, y, x)-major), `u32::MAX` for none.
+    /// slot, `u32::MAX` for a brick without query cells. Slot s holds the packed heads of its
+    /// cells ((z, y, x)-major) at `packed[s * BRICK_CELLS..]`, relative to `base[s]`.
     Dense {
         min: IVec3,
         dims: IVec3,
         bricks: Vec<u32>,
-        lists: Vec<u32>,
+        base: Vec<u32>,
+        packed: Vec<PackedHead>,
+        wide: FxHashMap<u64, ListHead>,
     },
-    Sparse(FxHashMap<u64, u32>),
+    Sparse(FxHashMap<u64, ListHead>),
+}
+
+/// A list head in 4 bytes: the first voxel's difference from its brick's base in the high 16
+/// bits, the pattern index (15 bits) and the uniform-stencil flag (bit 15) in the low 16.
+/// [`PackedHead::NONE`]: no query cell; [`PackedHead::WIDE`]: the head is in the wide map.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct PackedHead(u32);
+
+impl PackedHead {
+    const NONE: PackedHead = PackedHead(u32::MAX);
+    const WIDE: PackedHead = PackedHead(u32::MAX - 1);
+    /// Largest first-voxel difference and pattern index a packed head holds.
+    const MAX_DELTA: u32 = 0xfffd;
+    const MAX_PATTERN: u32 = 0x7fff;
+    const UNIFORM: u32 = 1 << 15;
+
+    /// `head` relative to `base`, if it fits.
+    fn pack(head: ListHead, base: u32) -> Option<PackedHead> {
+        let pattern = head.pattern & !UNIFORM_STENCIL;
+        let delta = head.first.checked_sub(base)?;
+        (head.first != u32::MAX && delta <= Self::MAX_DELTA && pattern <= Self::MAX_PATTERN).then(
+            || {
+                let uniform = if head.pattern & UNIFORM_STENCIL != 0 {
+                    Self::UNIFORM
+                } else {
+                    0
+                };
+                PackedHead(delta << 16 | uniform | pattern)
+            },
+        )
+    }
+
+    #[inline(always)]
+    fn unpack(self, base: u32) -> ListHead {
+        let uniform = if self.0 & Self::UNIFORM != 0 {
+            UNIFORM_STENCIL
+        } else {
+            0
+        };
+        ListHead {
+            first: base + (self.0 >> 16),
+            pattern: (self.0 & Self::MAX_PATTERN) | uniform,
+        }
+    }
 }
 
 /// Cell `q` (from the dense index's `min`) as its brick's index among `dims` bricks and its
@@ -108,8 +158,8 @@ fn brick_address(q: I64Vec3, dims: I64Vec3) -> Option<(usize, usize)> {
 }
 
 impl CellIndex {
-    /// Index for sorted, distinct cell `keys`, list i belonging to `keys[i]`.
-    fn new(keys: &[u64], dense_factor: usize) -> CellIndex {
+    /// Index of `heads[i]` for the sorted, distinct cell `keys[i]`.
+    fn new(keys: &[u64], heads: &[ListHead], dense_factor: usize) -> CellIndex {
         if keys.is_empty() {
             return CellIndex::Sparse(FxHashMap::default());
         }
@@ -126,47 +176,55 @@ impl CellIndex {
             span.z >> BRICK_SHIFT,
         ) + 1;
         let volume = dims.element_product() as u64;
-        if volume <= (dense_factor * keys.len()) as u64 {
-            let address = |c: IVec3| {
-                brick_address((c - min).as_i64vec3(), dims).expect("cells lie in their bounds")
-            };
-            // slots in order of first use: the cells come sorted, so a slab's bricks fill together
-            let mut bricks = vec![u32::MAX; volume as usize];
-            let mut slots = 0;
-            for c in cells() {
-                let brick = &mut bricks[address(c).0];
-                if *brick == u32::MAX {
-                    *brick = slots;
-                    slots += 1;
-                }
-            }
-            let mut lists = vec![u32::MAX; slots as usize * BRICK_CELLS];
-            for (i, c) in cells().enumerate() {
-                let (brick, within) = address(c);
-                lists[bricks[brick] as usize * BRICK_CELLS + within] = i as u32;
-            }
-            return CellIndex::Dense {
-                min,
-                dims: dims.as_ivec3(),
-                bricks,
-                lists,
-            };
+        if volume > (dense_factor * keys.len()) as u64 {
+            return CellIndex::Sparse(keys.iter().copied().zip(heads.iter().copied()).collect());
         }
-        CellIndex::Sparse(
-            keys.iter()
-                .enumerate()
-                .map(|(i, &key)| (key, i as u32))
-                .collect(),
-        )
+        let address = |c: IVec3| {
+            brick_address((c - min).as_i64vec3(), dims).expect("cells lie in their bounds")
+        };
+        // slots in order of first use: the cells come sorted, so a slab's bricks fill together;
+        // a slot's base is the least first voxel of its cells
+        let mut bricks = vec![u32::MAX; volume as usize];
+        let mut base: Vec<u32> = Vec::new();
+        for (c, head) in cells().zip(heads) {
+            let brick = &mut bricks[address(c).0];
+            if *brick == u32::MAX {
+                *brick = base.len() as u32;
+                base.push(u32::MAX);
+            }
+            let b = &mut base[*brick as usize];
+            *b = (*b).min(head.first);
+        }
+        let mut packed = vec![PackedHead::NONE; base.len() * BRICK_CELLS];
+        let mut wide = FxHashMap::default();
+        for ((c, &head), &key) in cells().zip(heads).zip(keys) {
+            let (brick, within) = address(c);
+            let slot = bricks[brick] as usize;
+            packed[slot * BRICK_CELLS + within] = PackedHead::pack(head, base[slot])
+                .unwrap_or_else(|| {
+                    wide.insert(key, head);
+                    PackedHead::WIDE
+                });
+        }
+        CellIndex::Dense {
+            min,
+            dims: dims.as_ivec3(),
+            bricks,
+            base,
+            packed,
+            wide,
+        }
     }
 
-    fn get(&self, cell: IVec3) -> Option<u32> {
+    fn get(&self, cell: IVec3) -> Option<ListHead> {
         match self {
             CellIndex::Dense {
                 min,
                 dims,
                 bricks,
-                lists,
+                base,
+                packed,
+                wide,
             } => {
                 // in i64: a far point's cell may sit at the ends of the i32 range
                 let q = cell.as_i64vec3() - min.as_i64vec3();
@@ -175,16 +233,72 @@ impl CellIndex {
                 if slot == u32::MAX {
                     return None;
                 }
-                let i = lists[slot as usize * BRICK_CELLS + within];
-                (i != u32::MAX).then_some(i)
+                match packed[slot as usize * BRICK_CELLS + within] {
+                    PackedHead::NONE => None,
+                    PackedHead::WIDE => wide.get(&cell_key(cell)?).copied(),
+                    head => Some(head.unpack(base[slot as usize])),
+                }
             }
             CellIndex::Sparse(map) => map.get(&cell_key(cell)?).copied(),
         }
     }
 
+    /// Sets the uniform-stencil flag of the head of `key`'s cell (a cell of the index).
+    fn set_uniform(&mut self, key: u64) {
+        let flag = |head: &mut ListHead| head.pattern |= UNIFORM_STENCIL;
+        match self {
+            CellIndex::Dense {
+                min,
+                dims,
+                bricks,
+                packed,
+                wide,
+                ..
+            } => {
+                let q = (cell_of_key(key) - *min).as_i64vec3();
+                let (brick, within) =
+                    brick_address(q, dims.as_i64vec3()).expect("a cell of the index");
+                let head = &mut packed[bricks[brick] as usize * BRICK_CELLS + within];
+                match *head {
+                    PackedHead::WIDE => flag(wide.get_mut(&key).expect("a wide head")),
+                    PackedHead::NONE => panic!("not a cell of the index"),
+                    _ => head.0 |= PackedHead::UNIFORM,
+                }
+            }
+            CellIndex::Sparse(map) => flag(map.get_mut(&key).expect("a cell of the index")),
+        }
+    }
+
+    /// Every head, in no particular order.
+    fn heads(&self) -> Box<dyn Iterator<Item = ListHead> + '_> {
+        match self {
+            CellIndex::Dense {
+                base, packed, wide, ..
+            } => Box::new(
+                packed
+                    .chunks_exact(BRICK_CELLS)
+                    .zip(base)
+                    .flat_map(|(cells, &b)| {
+                        cells
+                            .iter()
+                            .filter(|&&h| h != PackedHead::NONE && h != PackedHead::WIDE)
+                            .map(move |h| h.unpack(b))
+                    })
+                    .chain(wide.values().copied()),
+            ),
+            CellIndex::Sparse(map) => Box::new(map.values().copied()),
+        }
+    }
+
     fn heap_bytes(&self) -> usize {
         match self {
-            CellIndex::Dense { bricks, lists, .. } => vec_bytes(bricks) + vec_bytes(lists),
+            CellIndex::Dense {
+                bricks,
+                base,
+                packed,
+                wide,
+                ..
+            } => vec_bytes(bricks) + vec_bytes(base) + vec_bytes(packed) + map_bytes(wide),
             CellIndex::Sparse(map) => map_bytes(map),
         }
     }
@@ -196,13 +310,13 @@ const DOMINATION_REFERENCES: usize = 4;
 impl CandidateLists {
     /// Number of query cells with a list.
     pub(super) fn list_count(&self) -> usize {
-        self.heads.len()
+        self.heads.heads().count()
     }
 
     /// Total entries of all lists.
     pub(super) fn entry_count(&self) -> usize {
         self.heads
-            .iter()
+            .heads()
             .map(|h| self.pattern(h.pattern).len())
             .sum()
     }
@@ -215,7 +329,7 @@ impl CandidateLists {
         cell: IVec3,
         cell_size: f64,
     ) -> Option<u32> {
-        let first = self.heads[self.list_of_cell.get(cell)? as usize].first;
+        let first = self.heads.get(cell)?.first;
         let voxel = voxels.get(first as usize)?;
         (voxel.cell(cell_size) == cell).then_some(first)
     }
@@ -227,10 +341,7 @@ impl CandidateLists {
 
     /// Heap bytes of the cell index, the list heads and the patterns.
     pub(super) fn heap_bytes(&self) -> usize {
-        self.list_of_cell.heap_bytes()
-            + vec_bytes(&self.heads)
-            + vec_bytes(&self.pattern_starts)
-            + vec_bytes(&self.deltas)
+        self.heads.heap_bytes() + vec_bytes(&self.pattern_starts) + vec_bytes(&self.deltas)
     }
 
     /// The deltas of the pattern a head names (its uniform-stencil bit ignored).
@@ -275,24 +386,23 @@ impl CandidateLists {
                 .collect();
             heads.extend(lists.iter().map(|list| patterns.head(list)));
         }
-        let list_of_cell = CellIndex::new(&cells, DENSE_FACTOR);
+        let mut index = CellIndex::new(&cells, &heads, DENSE_FACTOR);
+        drop(heads);
         let first = |cell: IVec3| {
-            let head = heads[list_of_cell.get(cell)? as usize];
+            let head = index.get(cell)?;
             (head.first != u32::MAX).then_some(head.first)
         };
-        let uniform: Vec<bool> = cells
+        let uniform: Vec<u64> = cells
             .par_iter()
-            .map(|&key| stencil_is_uniform(cell_of_key(key), &first, voxels))
+            .copied()
+            .filter(|&key| stencil_is_uniform(cell_of_key(key), &first, voxels))
             .collect();
-        for (head, uniform) in heads.iter_mut().zip(uniform) {
-            if uniform {
-                head.pattern |= UNIFORM_STENCIL;
-            }
+        for key in uniform {
+            index.set_uniform(key);
         }
         let reach = reach as f32;
         CandidateLists {
-            list_of_cell,
-            heads,
+            heads: index,
             pattern_starts: patterns.starts,
             deltas: patterns.deltas,
             cell_size: grid.cell_size as f32,
@@ -304,7 +414,7 @@ impl CandidateLists {
 
     /// The voxel of `cell`'s centre when the 8-cell stencil from `cell` is uniform.
     pub(super) fn uniform_plane(&self, cell: IVec3) -> Option<u32> {
-        let head = self.heads[self.list_of_cell.get(cell)? as usize];
+        let head = self.heads.get(cell)?;
         (head.pattern & UNIFORM_STENCIL != 0).then_some(head.first)
     }
 
@@ -313,7 +423,7 @@ impl CandidateLists {
     /// distances go to the lower (z, y, x) offset, not the lower voxel index as in `nearest`;
     /// either is a fixed choice per cell.
     pub(super) fn nearest_to_centre(&self, cell: IVec3) -> Option<u32> {
-        let head = self.heads[self.list_of_cell.get(cell)? as usize];
+        let head = self.heads.get(cell)?;
         (head.first != u32::MAX).then_some(head.first)
     }
 
@@ -323,7 +433,7 @@ impl CandidateLists {
         }
         let cell = (p * self.inv_cell_size).floor();
         // Cells beyond the packable range are farther than the reach from every voxel.
-        let head = self.heads[self.list_of_cell.get(cell.as_ivec3())? as usize];
+        let head = self.heads.get(cell.as_ivec3())?;
         let centre = (cell + 0.5) * self.cell_size;
         let mut best = NearestVoxel {
             voxel: u32::MAX,
@@ -521,8 +631,20 @@ mod tests {
             .collect();
         keys.sort_unstable();
         keys.dedup();
-        let dense = CellIndex::new(&keys, 8);
-        let sparse = CellIndex::new(&keys, 0);
+        // heads with firsts far apart and pattern indices beyond 15 bits, so that some are
+        // wide; every 5th uniform
+        let heads: Vec<ListHead> = (0..keys.len() as u32)
+            .map(|i| ListHead {
+                first: if i % 7 == 0 { i * 40_000 } else { 1000 + i },
+                pattern: if i % 11 == 0 { 40_000 + i } else { i % 50 },
+            })
+            .collect();
+        let mut dense = CellIndex::new(&keys, &heads, 8);
+        let mut sparse = CellIndex::new(&keys, &heads, 0);
+        for &key in keys.iter().step_by(5) {
+            dense.set_uniform(key);
+            sparse.set_uniform(key);
+        }
         assert!(matches!(dense, CellIndex::Dense { .. }));
         assert!(matches!(sparse, CellIndex::Sparse(_)));
         let mut probes: Vec<IVec3> = Vec::new();
@@ -540,5 +662,22 @@ mod tests {
             found += dense.get(c).is_some() as usize;
         }
         assert!(found > 1000, "{found}");
+        let CellIndex::Dense { wide, .. } = &dense else {
+            unreachable!()
+        };
+        assert!(!wide.is_empty());
+        for (i, (&key, head)) in keys.iter().zip(&heads).enumerate() {
+            let mut want = *head;
+            if i % 5 == 0 {
+                want.pattern |= UNIFORM_STENCIL;
+            }
+            assert_eq!(dense.get(cell_of_key(key)), Some(want), "head {i}");
+        }
+        let mut all: Vec<(u32, u32)> = dense.heads().map(|h| (h.first, h.pattern)).collect();
+        all.sort_unstable();
+        let mut want: Vec<(u32, u32)> = sparse.heads().map(|h| (h.first, h.pattern)).collect();
+        want.sort_unstable();
+        assert_eq!(all, want);
+        assert_eq!(all.len(), keys.len());
     }
 }
