@@ -309,5 +309,6 @@ impl BoundaryModel for PolygonWall {
         self.samples.capacity() * std::mem::size_of::<PlaneSample>()
             + (self.slot.capacity() + self.in_reach.capacity()) * std::mem::size_of::<u32>()
             + self.near_faces.as_ref().map_or(0, NearFaces::heap_bytes)
+            + self.reach.heap_bytes()
     }
 }

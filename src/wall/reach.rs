@@ -13,7 +13,8 @@ pub struct ReachMap {
     origin: Vec3A,
     inv: f32,
     dims: [u32; 3],
-    near: Vec<bool>,
+    /// One bit per cell (a byte per cell was 4 bytes per particle of the 1M bench).
+    near: Vec<u64>,
 }
 
 impl ReachMap {
@@ -46,7 +47,7 @@ impl ReachMap {
             origin,
             inv: 1.0 / cell,
             dims,
-            near: vec![false; (dims[0] * dims[1] * dims[2]) as usize],
+            near: vec![0; (dims[0] as usize * dims[1] as usize * dims[2] as usize).div_ceil(64)],
         };
         for p in points {
             let [x, y, z] = map.cell_of(p).expect("inside its own bounds");
@@ -54,7 +55,7 @@ impl ReachMap {
                 for y in y - 2..=y + 2 {
                     for x in x - 2..=x + 2 {
                         let c = map.index([x, y, z]);
-                        map.near[c] = true;
+                        map.near[c / 64] |= 1 << (c % 64);
                     }
                 }
             }
@@ -78,7 +79,15 @@ impl ReachMap {
     /// False when no point is within the radius of `p`.
     #[inline]
     pub fn may_reach(&self, p: Vec3A) -> bool {
-        self.cell_of(p).is_some_and(|c| self.near[self.index(c)])
+        self.cell_of(p).is_some_and(|c| {
+            let c = self.index(c);
+            self.near[c / 64] & (1 << (c % 64)) != 0
+        })
+    }
+
+    /// Heap bytes of the bitmap.
+    pub fn heap_bytes(&self) -> usize {
+        self.near.capacity() * std::mem::size_of::<u64>()
     }
 }
 
