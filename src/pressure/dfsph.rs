@@ -53,6 +53,7 @@ use std::time::Instant;
 use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
 
+use super::wall_terms::WallTerms;
 use super::{PressureSolver, SolveStats, StepContext, StepStages};
 use crate::boundary::{FluidParticle, WallContext};
 use crate::sph::neighbours::{permute, Neighbourhood};
@@ -72,10 +73,9 @@ const WARM_LIMIT_DIVERGENCE: f32 = 0.5;
 #[derive(Default)]
 pub struct Dfsph {
     alpha: Vec<f32>,
-    /// Sum over the walls of grad F_i (world frame; 12 bytes, not a padded Vec3A's 16).
-    wall_grad: Vec<Vec3>,
-    /// Sum over the walls of grad F_i . v_wall.
-    wall_flux: Vec<f32>,
+    /// Sum over the walls of grad F_i (world frame) and of grad F_i . v_wall, for the
+    /// particles that have any.
+    wall: WallTerms,
     /// The clamped source s_i of the running solve; between solves the warm starts' reorder
     /// scratch.
     source: Vec<f32>,
@@ -119,24 +119,16 @@ impl Dfsph {
         sum_densities(particles, ctx, &walls);
         let pos = &particles.pos;
         self.alpha.resize(n, 0.0);
-        self.wall_grad.resize(n, Vec3::ZERO);
-        self.wall_flux.resize(n, 0.0);
         let budget = ctx.params.dfsph.pair_cache_bytes;
         self.pairs
             .find(n, pair_geometry(pos, ctx), budget)
             .zip(self.alpha.par_chunks_mut(BLOCK))
-            .zip(self.wall_grad.par_chunks_mut(BLOCK))
-            .zip(self.wall_flux.par_chunks_mut(BLOCK))
+            .zip(self.wall.blocks_mut(n))
             .enumerate()
             .for_each_init(
                 PairScratch::default,
-                |scratch, (b, (((mut block, alpha), wall_grad), wall_flux))| {
-                    for (kk, ((alpha, wg), wf)) in alpha
-                        .iter_mut()
-                        .zip(wall_grad.iter_mut())
-                        .zip(wall_flux.iter_mut())
-                        .enumerate()
-                    {
+                |scratch, (b, ((mut block, alpha), mut wall))| {
+                    for (kk, alpha) in alpha.iter_mut().enumerate() {
                         let i = b * BLOCK + kk;
                         let xi = pos[i];
                         let (mut g_force, mut cross) = (Vec3::ZERO, 0.0);
@@ -157,8 +149,7 @@ impl Dfsph {
                         } else {
                             0.0
                         };
-                        *wg = grad3;
-                        *wf = flux;
+                        wall.set(kk, grad3, flux);
                     }
                 },
             );
@@ -169,7 +160,7 @@ impl Dfsph {
     fn update_source(&mut self, particles: &Particles, ctx: &StepContext, solve: Solve, dt: f32) {
         let (vel, rho) = (&particles.vel, &particles.rho);
         let rho0 = ctx.params.rho0;
-        let (wall_grad, wall_flux) = (&self.wall_grad, &self.wall_flux);
+        let wall = &self.wall;
         self.source.resize(vel.len(), 0.0);
         self.pairs
             .blocks(pair_geometry(&particles.pos, ctx))
@@ -183,7 +174,8 @@ impl Dfsph {
                     for p in block.of(i, scratch) {
                         rate -= p.ws * (vi - Vec3::from(vel[p.j as usize])).dot(p.r);
                     }
-                    rate += Vec3A::from(wall_grad[i]).dot(vel[i]) - wall_flux[i];
+                    let (wall_grad, wall_flux) = wall.get(i);
+                    rate += Vec3A::from(wall_grad).dot(vel[i]) - wall_flux;
                     *s = match solve {
                         Solve::Divergence => rate.max(0.0),
                         Solve::Density => (rho[i] + dt * rate - rho0).max(0.0),
@@ -199,7 +191,7 @@ impl Dfsph {
 
     /// v_i -= sum_j m c_ij (beta_i + beta_j) grad W_spiky + beta_i grad F_i, with `self.beta`.
     fn apply_beta(&self, particles: &mut Particles, ctx: &StepContext) {
-        let (beta, wall_grad) = (&self.beta, &self.wall_grad);
+        let (beta, wall) = (&self.beta, &self.wall);
         self.pairs
             .blocks(pair_geometry(&particles.pos, ctx))
             .zip(particles.vel.par_chunks_mut(BLOCK))
@@ -212,7 +204,7 @@ impl Dfsph {
                     for p in block.of(i, scratch) {
                         dv += (p.ws * (bi + beta[p.j as usize])) * p.r;
                     }
-                    *v += Vec3A::from(dv) - Vec3A::from(wall_grad[i]) * bi;
+                    *v += Vec3A::from(dv) - Vec3A::from(wall.get(i).0) * bi;
                 }
             });
     }
@@ -353,14 +345,11 @@ impl PressureSolver for Dfsph {
     fn heap_bytes(&self) -> usize {
         let f = std::mem::size_of::<f32>();
         let floats = self.alpha.capacity()
-            + self.wall_flux.capacity()
             + self.source.capacity()
             + self.beta.capacity()
             + self.warm_density.capacity()
             + self.warm_divergence.capacity();
-        floats * f
-            + self.wall_grad.capacity() * std::mem::size_of::<Vec3>()
-            + self.pairs.heap_bytes()
+        floats * f + self.wall.heap_bytes() + self.pairs.heap_bytes()
     }
 
     fn pair_cache_bytes(&self) -> usize {

@@ -13,6 +13,7 @@
 //! integration and guard.
 
 pub mod dfsph;
+mod wall_terms;
 pub mod wcsph;
 
 use std::time::Instant;

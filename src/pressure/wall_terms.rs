@@ -1,0 +1,111 @@
+//! DFSPH's per-particle wall terms, sum over the walls of grad F_i and of grad F_i . v_wall
+//! (docs/dfsph.md), kept only for the particles that have any: a particle farther than h from
+//! every wall has none, and in a tank most particles are (about 4 % have terms in the 1M
+//! bench). A particle costs 2 bytes, and 16 more with terms, against 16 for all of them.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::sph::pairs::BLOCK;
+
+/// Marks a particle without wall terms.
+const NONE: u16 = u16::MAX;
+const _: () = assert!(BLOCK < NONE as usize);
+
+/// The wall terms of the particles, in blocks of [`BLOCK`] particles.
+#[derive(Default)]
+pub struct WallTerms {
+    /// Per particle, its index in its block's terms, or [`NONE`].
+    slot: Vec<u16>,
+    /// Per block, the gradient and flux of its particles with terms.
+    blocks: Vec<Vec<(Vec3, f32)>>,
+}
+
+impl WallTerms {
+    /// Clears the terms of `n` particles and hands out the blocks to set them, in order.
+    pub fn blocks_mut(&mut self, n: usize) -> impl IndexedParallelIterator<Item = BlockTerms<'_>> {
+        self.slot.resize(n, NONE);
+        self.blocks.resize_with(n.div_ceil(BLOCK), Vec::new);
+        self.slot
+            .par_chunks_mut(BLOCK)
+            .zip(self.blocks.par_iter_mut())
+            .map(|(slot, terms)| {
+                terms.clear();
+                BlockTerms { slot, terms }
+            })
+    }
+
+    /// Particle `i`'s gradient and flux (zero without terms).
+    #[inline]
+    pub fn get(&self, i: usize) -> (Vec3, f32) {
+        match self.slot[i] {
+            NONE => (Vec3::ZERO, 0.0),
+            k => self.blocks[i / BLOCK][k as usize],
+        }
+    }
+
+    pub fn heap_bytes(&self) -> usize {
+        self.slot.capacity() * std::mem::size_of::<u16>()
+            + self
+                .blocks
+                .iter()
+                .map(|b| b.capacity() * std::mem::size_of::<(Vec3, f32)>())
+                .sum::<usize>()
+            + self.blocks.capacity() * std::mem::size_of::<Vec<(Vec3, f32)>>()
+    }
+}
+
+/// One block's terms, set particle by particle.
+pub struct BlockTerms<'a> {
+    slot: &'a mut [u16],
+    terms: &'a mut Vec<(Vec3, f32)>,
+}
+
+impl BlockTerms<'_> {
+    /// Sets the terms of the block's particle `k`; kept unless both are +0 (what
+    /// [`WallTerms::get`] gives without terms, so reading them back is exact).
+    pub fn set(&mut self, k: usize, grad: Vec3, flux: f32) {
+        let zero = grad.to_array().iter().all(|c| c.to_bits() == 0) && flux.to_bits() == 0;
+        self.slot[k] = if zero {
+            NONE
+        } else {
+            self.terms.push((grad, flux));
+            (self.terms.len() - 1) as u16
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Terms read back exactly as set, zeros (and -0) included, across blocks.
+    #[test]
+    fn terms_read_back_as_set() {
+        let n = 3 * BLOCK + 7;
+        let term = |i: usize| match i % 5 {
+            0 => (Vec3::new(i as f32, -1.0, 0.5), 0.25 * i as f32),
+            1 => (Vec3::new(-0.0, 0.0, 0.0), 0.0),
+            2 => (Vec3::ZERO, -0.0),
+            _ => (Vec3::ZERO, 0.0),
+        };
+        let mut terms = WallTerms::default();
+        for round in 0..2 {
+            terms.blocks_mut(n).enumerate().for_each(|(b, mut block)| {
+                for k in 0..BLOCK.min(n - b * BLOCK) {
+                    let (g, f) = term(b * BLOCK + k + round);
+                    block.set(k, g, f);
+                }
+            });
+            for i in 0..n {
+                let (g, f) = terms.get(i);
+                let (wg, wf) = term(i + round);
+                assert_eq!(
+                    g.to_array().map(f32::to_bits),
+                    wg.to_array().map(f32::to_bits)
+                );
+                assert_eq!(f.to_bits(), wf.to_bits());
+            }
+        }
+    }
+}
