@@ -57,7 +57,7 @@ use super::wall_terms::WallTerms;
 use super::{PressureSolver, SolveStats, StepContext, StepStages};
 use crate::boundary::{FluidParticle, WallContext};
 use crate::sph::neighbours::{permute, Neighbourhood};
-use crate::sph::pairs::{PairGeometry, PairList, PairScratch, BLOCK};
+use crate::sph::pairs::{auto_budget, PairGeometry, PairList, PairScratch, BLOCK};
 use crate::sph::params::Params;
 use crate::sph::particles::Particles;
 
@@ -119,7 +119,11 @@ impl Dfsph {
         sum_densities(particles, ctx, &walls);
         let pos = &particles.pos;
         self.alpha.resize(n, 0.0);
-        let budget = ctx.params.dfsph.pair_cache_bytes;
+        let budget = ctx
+            .params
+            .dfsph
+            .pair_cache_bytes
+            .unwrap_or_else(|| auto_budget(n));
         self.pairs
             .find(n, pair_geometry(pos, ctx), budget)
             .zip(self.alpha.par_chunks_mut(BLOCK))

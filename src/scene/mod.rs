@@ -12,7 +12,7 @@ mod validate;
 use crate::boundary::{BoundaryMethod, Slip};
 use crate::output::series::{FrameFormat, SeriesOptions};
 use crate::output::up_axis::UpAxis;
-use crate::sph::params::{PressureTerms, SolverKind, WallDensity, DEFAULT_PAIR_CACHE_MB};
+use crate::sph::params::{PressureTerms, SolverKind, WallDensity};
 
 /// A number, or the string "auto" (the default) meaning "derive it from the scene".
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -75,8 +75,9 @@ pub struct SimulationSpec {
     /// DFSPH: upper bound of the CFL step (s).
     pub max_time_step: f64,
     /// DFSPH: most memory (MiB) its cache of neighbour pairs takes; the pairs beyond it are
-    /// found again from the grid in each pass (same results, more time).
-    pub pair_cache_mb: f64,
+    /// found again from the grid in each pass (same results, more time). Auto: 32 MiB or 32
+    /// bytes per particle, whichever is more.
+    pub pair_cache_mb: Auto,
     /// Distance to a wall plane below which the guard pushes a particle back; auto = r.
     pub wall_gap: Auto,
     /// How a particle samples the walls' density: blended over the voxel grid, or SPEC's
@@ -103,7 +104,7 @@ impl Default for SimulationSpec {
             min_iterations: 2,
             max_iterations: 100,
             max_time_step: 0.005,
-            pair_cache_mb: DEFAULT_PAIR_CACHE_MB as f64,
+            pair_cache_mb: Auto::Auto,
             wall_gap: Auto::Auto,
             wall_density: WallDensity::Exact,
             domain: None,

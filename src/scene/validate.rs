@@ -33,11 +33,12 @@ impl Scene {
         positive("simulation.max_divergence_error", s.max_divergence_error)?;
         positive("simulation.max_time_step", s.max_time_step)?;
         // at most 1 TiB: the bytes fit a usize on 64-bit machines
-        if !(s.pair_cache_mb >= 0.0 && s.pair_cache_mb <= 1e6) {
-            return Err(format!(
-                "simulation.pair_cache_mb must be in [0, 1e6] (MiB), got {}",
-                s.pair_cache_mb
-            ));
+        if let Auto::Value(mb) = s.pair_cache_mb {
+            if !(0.0..=1e6).contains(&mb) {
+                return Err(format!(
+                    "simulation.pair_cache_mb must be \"auto\" or in [0, 1e6] (MiB), got {mb}"
+                ));
+            }
         }
         if s.max_iterations == 0 || s.min_iterations > s.max_iterations {
             return Err(format!(

@@ -30,6 +30,15 @@ use super::neighbours::{NeighbourGrid, Neighbourhood};
 /// Particles per block (one parallel task each).
 pub const BLOCK: usize = 512;
 
+/// The automatic budget for `n` particles: 32 MiB or 32 bytes a particle, whichever is more.
+/// Bits take about 28 bytes a particle (216 candidates at h = 4r, a few more where the fluid
+/// is compressed), so every pair is cached, as indices up to about 200,000 particles (the
+/// fastest form: about 140 bytes a particle) and as bits beyond, where indices would about
+/// double a particle's memory (docs/performance.md, "Memory").
+pub fn auto_budget(n: usize) -> usize {
+    (32 << 20).max(32 * n)
+}
+
 /// One neighbour j of particle i within h.
 #[derive(Clone, Copy, Debug)]
 pub struct Pair {

@@ -61,9 +61,6 @@ impl SolverKind {
     }
 }
 
-/// The default of `[simulation] pair_cache_mb` (MiB).
-pub const DEFAULT_PAIR_CACHE_MB: usize = 16;
-
 /// DFSPH's stopping rules, step cap and pair cache (`[simulation]` keys of the same names;
 /// the cache's in MiB).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,8 +78,9 @@ pub struct DfsphParams {
     /// Upper bound of the CFL step (s).
     pub max_time_step: f32,
     /// Most bytes the cache of neighbour pairs may take ([`crate::sph::pairs`]); the pairs
-    /// beyond it are found again in every pass over them.
-    pub pair_cache_bytes: usize,
+    /// beyond it are found again in every pass over them. `None`: the automatic budget,
+    /// [`crate::sph::pairs::auto_budget`].
+    pub pair_cache_bytes: Option<usize>,
 }
 
 impl Default for DfsphParams {
@@ -93,7 +91,7 @@ impl Default for DfsphParams {
             min_iterations: 2,
             max_iterations: 100,
             max_time_step: 0.005,
-            pair_cache_bytes: DEFAULT_PAIR_CACHE_MB << 20,
+            pair_cache_bytes: None,
         }
     }
 }

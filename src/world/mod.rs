@@ -218,7 +218,10 @@ fn make_params(scene: &Scene, res: &Resolution, sound_speed: f64, wall_gap: f64)
             min_iterations: sim.min_iterations,
             max_iterations: sim.max_iterations,
             max_time_step: sim.max_time_step as f32,
-            pair_cache_bytes: (sim.pair_cache_mb * (1u64 << 20) as f64) as usize,
+            pair_cache_bytes: match sim.pair_cache_mb {
+                Auto::Auto => None,
+                Auto::Value(mb) => Some((mb * (1u64 << 20) as f64) as usize),
+            },
         },
     }
 }

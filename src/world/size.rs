@@ -17,15 +17,16 @@ pub const MAX_PARTICLES: f64 = 2e8;
 pub const MAX_VOXELS: f64 = 2e8;
 /// Most frames a run may write (`duration x frame_rate + 1`).
 pub const MAX_FRAMES: f64 = 1e5;
-/// Bytes per fluid particle with WCSPH: docs/performance.md measured 270 bytes of peak RSS per
-/// particle at 1M particles, of which 73 were the tank's voxels; about 200 for the fluid.
-pub const BYTES_PER_PARTICLE: f64 = 250.0;
-/// Bytes per fluid particle with DFSPH, whose cached neighbour pairs dominate:
-/// docs/performance.md measured 1,123 bytes of peak RSS per particle at 1M particles.
-pub const BYTES_PER_DFSPH_PARTICLE: f64 = 1200.0;
+/// Bytes per fluid particle with WCSPH: docs/performance.md measured 145 bytes of peak RSS per
+/// particle at 1M particles, of which 38 were the tank's voxels; about 110 for the fluid.
+pub const BYTES_PER_PARTICLE: f64 = 150.0;
+/// Bytes per fluid particle with DFSPH and its automatic pair cache (at most 32 bytes a
+/// particle beyond 1M particles): docs/performance.md measured 185 bytes of peak RSS per
+/// particle at 1M particles, of which 38 were the tank's voxels.
+pub const BYTES_PER_DFSPH_PARTICLE: f64 = 200.0;
 /// Bytes per voxel at the default voxel size (reach (h + a) / a = 3): docs/performance.md,
-/// 73 MB for 594,012 voxels (123 bytes); the candidate lists grow with the reach in voxels.
-pub const BYTES_PER_VOXEL: f64 = 150.0;
+/// 38 MB for 594,012 voxels (64 bytes); the candidate lists grow with the reach in voxels.
+pub const BYTES_PER_VOXEL: f64 = 100.0;
 /// Cells a surface of area A overlaps on a grid of size a, per A / a^2: 1 for a face on a grid
 /// plane, up to about sqrt(3) plus the cells the surface grazes for a diagonal one.
 const SHELL_FACTOR: f64 = 3.0;
@@ -131,6 +132,12 @@ impl SizeEstimate {
             bytes_per_particle,
         };
         est.bytes = est.particles() * bytes_per_particle + est.wall_bytes.iter().sum::<f64>();
+        // a fixed pair cache may take all of its budget
+        if let (SolverKind::Dfsph, Auto::Value(mb)) =
+            (scene.simulation.solver, scene.simulation.pair_cache_mb)
+        {
+            est.bytes += mb * (1u64 << 20) as f64;
+        }
         est
     }
 
