@@ -7,15 +7,17 @@
 //! particles are neighbours needs keeping. A particle's neighbours are found among the
 //! particles of the 27 grid cells around its cell ([`Neighbourhood`]: about 216 candidates at
 //! h = 4r, of which about 34 are within h). The particles are taken in blocks of [`BLOCK`]
-//! consecutive (sorted) particles, and a block keeps its pairs in one of two forms:
+//! consecutive (sorted) particles, and a block keeps its pairs in one of three forms:
 //!
+//! - [`Form::Pairs`]: each pair whole, 20 bytes (about 700 bytes a particle), read as they are;
 //! - [`Form::Indices`]: each neighbour's index, 4 bytes a pair (about 140 bytes a particle);
 //! - [`Form::Bits`]: one bit per candidate (about 27 bytes a particle); a pass over the pairs
 //!   lists the cell's candidates again (shared by the cell's particles) and reads the bits,
 //!   which spares the distance tests but not the listing.
 //!
-//! The cache takes at most a budget of bytes (`[simulation] pair_cache_mb`): indices when the
-//! last step's pairs fit it as indices, else bits; the blocks beyond the budget keep nothing,
+//! The cache takes at most a budget of bytes (`[simulation] pair_cache_mb`): the fastest form
+//! the last step's pairs fit in it whole (pairs, then indices), else bits; the blocks beyond
+//! the budget keep nothing,
 //! and their pairs are found again with the distance tests each time they are visited, as the
 //! first pass found them. Every form gives a particle's pairs in the same order with the same
 //! values, so the budget changes the speed and the memory, never a result.
@@ -89,6 +91,8 @@ pub enum Form {
     /// Nothing: the pairs are found again with the distance tests.
     #[default]
     None,
+    /// Particle k of the block has the pairs `pairs[start[k]..start[k + 1]]`.
+    Pairs,
     /// Particle k of the block has neighbours `j[start[k]..start[k + 1]]`.
     Indices,
     /// One bit per candidate of each particle's cell, one run per particle in order, packed
@@ -101,6 +105,7 @@ pub enum Form {
 struct CachedBlock {
     form: Form,
     start: Vec<u32>,
+    pairs: Vec<Pair>,
     j: Vec<u32>,
     bits: Vec<u64>,
 }
@@ -108,18 +113,24 @@ struct CachedBlock {
 impl CachedBlock {
     fn bytes(&self) -> usize {
         (self.start.capacity() + self.j.capacity()) * std::mem::size_of::<u32>()
+            + self.pairs.capacity() * std::mem::size_of::<Pair>()
             + self.bits.capacity() * std::mem::size_of::<u64>()
     }
 
     /// Empties the block for `form`, keeping that form's buffers.
     fn reset(&mut self, form: Form) {
         let keep = std::mem::take(self);
-        if form == Form::Indices {
+        if form == Form::Pairs || form == Form::Indices {
             self.start = keep.start;
-            self.j = keep.j;
             self.start.clear();
-            self.j.clear();
             self.start.push(0);
+        }
+        if form == Form::Pairs {
+            self.pairs = keep.pairs;
+            self.pairs.clear();
+        } else if form == Form::Indices {
+            self.j = keep.j;
+            self.j.clear();
         } else if form == Form::Bits {
             self.bits = keep.bits;
             self.bits.clear();
@@ -155,6 +166,7 @@ impl CachedBlock {
             }
         }
         trim(&mut self.start);
+        trim(&mut self.pairs);
         trim(&mut self.j);
         trim(&mut self.bits);
     }
@@ -184,9 +196,23 @@ pub struct PairScratch {
     /// The next particle a block of bits expects, and where its bits begin.
     next: usize,
     bit: usize,
+    /// The pairs computed from `js`.
+    pairs: Vec<Pair>,
+}
+
+/// The pairs of the particle at `xi` and each of `js`, computed into `pairs`.
+fn computed<'s>(pairs: &'s mut Vec<Pair>, js: &[u32], xi: Vec3A, g: &PairGeometry) -> PairIter<'s> {
+    pairs.clear();
+    pairs.extend(js.iter().map(|&j| g.pair(xi, j)));
+    pairs.iter().copied()
 }
 
 impl PairScratch {
+    /// The pairs of the particle at `xi` and each of `self.js`.
+    fn computed(&mut self, xi: Vec3A, g: &PairGeometry) -> PairIter<'_> {
+        computed(&mut self.pairs, &self.js, xi, g)
+    }
+
     /// Lists the candidates of the cell of sorted particle `i`, unless they are listed.
     fn list_candidates(&mut self, g: &PairGeometry, i: usize) {
         if self.cell.contains(&i) {
@@ -214,10 +240,9 @@ impl PairList {
             + self.blocks.capacity() * std::mem::size_of::<CachedBlock>()
     }
 
-    /// Particles whose pairs are cached in each form: (indices, bits).
-    pub fn cached_particles(&self) -> (usize, usize) {
-        let count = |form| self.blocks.iter().filter(|b| b.form == form).count() * BLOCK;
-        (count(Form::Indices), count(Form::Bits))
+    /// Blocks of [`BLOCK`] particles whose pairs are cached in `form`.
+    pub fn blocks_in(&self, form: Form) -> usize {
+        self.blocks.iter().filter(|b| b.form == form).count()
     }
 
     /// Finds the pairs of `n` particles anew (the positions moved), block by block in
@@ -237,9 +262,13 @@ impl PairList {
         } else {
             ASSUMED_NEIGHBOURS * n
         };
-        // 4 bytes a pair and a particle, with the slack `CachedBlock::trim` may leave
-        let as_indices = (pairs + n) * 4 * 17 / 16;
-        let form = if as_indices <= budget {
+        // with the slack `CachedBlock::trim` may leave
+        let slack = |bytes: usize| bytes * 17 / 16;
+        let as_pairs = slack(pairs * std::mem::size_of::<Pair>() + n * 4);
+        let as_indices = slack((pairs + n) * 4);
+        let form = if as_pairs <= budget {
+            Form::Pairs
+        } else if as_indices <= budget {
             Form::Indices
         } else {
             Form::Bits
@@ -311,11 +340,7 @@ pub struct PairFinder<'a> {
 
 impl PairFinder<'_> {
     /// The pairs of particle `i`.
-    pub fn of<'s>(
-        &'s mut self,
-        i: usize,
-        scratch: &'s mut PairScratch,
-    ) -> impl Iterator<Item = Pair> + 's {
+    pub fn of<'s>(&'s mut self, i: usize, scratch: &'s mut PairScratch) -> PairIter<'s> {
         let g = self.geometry;
         scratch.js.clear();
         g.find(i, &mut scratch.nb, &mut scratch.js);
@@ -324,23 +349,32 @@ impl PairFinder<'_> {
             self.form = Form::None; // out of order: the block keeps nothing
         }
         self.next = i + 1;
+        let xi = g.pos[i];
+        let block = &mut *self.block;
         match self.form {
             Form::None => {}
+            Form::Pairs => {
+                let from = block.pairs.len();
+                block
+                    .pairs
+                    .extend(scratch.js.iter().map(|&j| g.pair(xi, j)));
+                block.start.push(block.pairs.len() as u32);
+                return block.pairs[from..].iter().copied();
+            }
             Form::Indices => {
-                self.block.j.extend_from_slice(&scratch.js);
-                self.block.start.push(self.block.j.len() as u32);
+                block.j.extend_from_slice(&scratch.js);
+                block.start.push(block.j.len() as u32);
             }
             Form::Bits => {
                 for &slot in scratch.nb.hits() {
                     if scratch.nb.index()[slot as usize] as usize != i {
-                        self.block.set(self.bit + slot as usize);
+                        block.set(self.bit + slot as usize);
                     }
                 }
                 self.bit += candidate_count(&scratch.nb);
             }
         }
-        let xi = g.pos[i];
-        scratch.js.iter().map(move |&j| g.pair(xi, j))
+        scratch.computed(xi, &g)
     }
 }
 
@@ -367,6 +401,10 @@ impl Drop for PairFinder<'_> {
     }
 }
 
+/// The pairs of one particle, as a block stores them or as computed into the scratch (one
+/// iterator type for every form, so the solver's loops over them have no branch on it).
+pub type PairIter<'a> = std::iter::Copied<std::slice::Iter<'a, Pair>>;
+
 /// The pairs of one block of particles, as cached or found anew.
 pub struct BlockPairs<'a> {
     first: usize,
@@ -378,30 +416,23 @@ impl BlockPairs<'_> {
     /// The pairs of particle `i` of this block, as [`PairFinder::of`] found them; with bits,
     /// fastest when the block's particles are asked for in increasing order.
     #[inline]
-    pub fn of<'s>(
-        &'s self,
-        i: usize,
-        scratch: &'s mut PairScratch,
-    ) -> impl Iterator<Item = Pair> + 's {
+    pub fn of<'s>(&'s self, i: usize, scratch: &'s mut PairScratch) -> PairIter<'s> {
         let g = self.geometry;
         let block = self.block;
-        let js: &[u32] = match block.form {
+        let xi = g.pos[i];
+        let range = |k: usize| block.start[k] as usize..block.start[k + 1] as usize;
+        match block.form {
+            Form::Pairs => return block.pairs[range(i - self.first)].iter().copied(),
             Form::Indices => {
-                let k = i - self.first;
-                &block.j[block.start[k] as usize..block.start[k + 1] as usize]
+                return computed(&mut scratch.pairs, &block.j[range(i - self.first)], xi, &g)
             }
-            Form::Bits => {
-                self.read_bits(i, scratch);
-                &scratch.js
-            }
+            Form::Bits => self.read_bits(i, scratch),
             Form::None => {
                 scratch.js.clear();
                 g.find(i, &mut scratch.nb, &mut scratch.js);
-                &scratch.js
             }
-        };
-        let xi = g.pos[i];
-        js.iter().map(move |&j| g.pair(xi, j))
+        }
+        scratch.computed(xi, &g)
     }
 
     /// The neighbours of `i` from the block's bits into `scratch.js`.
@@ -556,7 +587,8 @@ mod tests {
         let (_, _, all_bits) = pairs_with_budget(&pos, &grid, as_bits);
         let first_block = all_bits[0].1;
         for (budget, want) in [
-            (usize::MAX, [Form::Indices; 3]),
+            (usize::MAX, [Form::Pairs; 3]),
+            (as_bits * 2, [Form::Indices; 3]),
             (as_bits, [Form::Bits; 3]),
             (first_block, [Form::Bits, Form::None, Form::None]),
         ] {
