@@ -295,6 +295,24 @@ fn bench_reports_the_peer_dam_break_as_json() {
         "{rate} particle-steps/s at {median_step} s per step"
     );
 
+    // DFSPH in the same tank: its iterations and its pair cache (whole pairs at this size)
+    let out = polywall()
+        .args(["bench", "--solver", "dfsph", "--particles", "1000"])
+        .args(["--warmup", "1", "--steps", "2", "--threads", "1", "--json"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["solver"], "dfsph");
+    assert!(report["density_iterations_per_step"].as_f64().unwrap() >= 2.0);
+    let split = &report["bytes_per_particle"];
+    let cache = split["pair_cache"].as_f64().unwrap();
+    assert!(
+        cache > 100.0 && cache < split["solver_buffers"].as_f64().unwrap(),
+        "{split}"
+    );
+
     let bad = polywall()
         .args(["bench", "--particles", "0"])
         .output()

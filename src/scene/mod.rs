@@ -454,6 +454,15 @@ mod tests {
         ))
         .unwrap();
         assert!(s.validate().unwrap_err().contains("min_iterations"));
+        // the pair cache's budget: auto by default, a size in MiB, never negative
+        assert_eq!(s.simulation.pair_cache_mb, Auto::Auto);
+        let read = |v: &str| {
+            Scene::from_toml(&format!("{MINIMAL}[simulation]\npair_cache_mb = {v}\n")).unwrap()
+        };
+        assert_eq!(read("64").simulation.pair_cache_mb, Auto::Value(64.0));
+        read("0").validate().unwrap();
+        let e = read("-1").validate().unwrap_err();
+        assert!(e.contains("pair_cache_mb"), "{e}");
     }
 
     #[test]

@@ -417,7 +417,7 @@ pub fn permute_bits(data: &mut [f32], scratch: &mut Vec<u32>, order: &[u32]) {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     fn lcg(seed: &mut u64) -> f32 {
@@ -428,7 +428,7 @@ mod tests {
     }
 
     /// 1,500 random points in a 1 x 0.5 x 0.3 box, sorted into a grid of cell size h.
-    fn random_points_in_grid(mut seed: u64, h: f32) -> (NeighbourGrid, Vec<Vec3A>) {
+    pub(crate) fn random_points_in_grid(mut seed: u64, h: f32) -> (NeighbourGrid, Vec<Vec3A>) {
         let pts: Vec<Vec3A> = (0..1500)
             .map(|_| Vec3A::new(lcg(&mut seed), lcg(&mut seed) * 0.5, lcg(&mut seed) * 0.3))
             .collect();

@@ -480,14 +480,7 @@ impl BlockPairs<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sph::neighbours::permute;
-
-    fn lcg(seed: &mut u64) -> f32 {
-        *seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (*seed >> 40) as f32 / (1u64 << 24) as f32
-    }
+    use crate::sph::neighbours::tests::random_points_in_grid;
 
     /// Each particle's pairs, each as the bits of j, r and ws.
     type Listing = Vec<Vec<[u32; 5]>>;
@@ -559,14 +552,7 @@ mod tests {
     /// neighbours within h.
     #[test]
     fn every_form_lists_the_pairs_found() {
-        let mut seed = 5;
-        let pts: Vec<Vec3A> = (0..1500)
-            .map(|_| Vec3A::new(lcg(&mut seed), lcg(&mut seed) * 0.5, lcg(&mut seed) * 0.3))
-            .collect();
-        let mut grid = NeighbourGrid::new(0.1);
-        grid.build(&pts);
-        let mut pos = pts;
-        permute(&mut pos, &mut Vec::new(), grid.order());
+        let (grid, pos) = random_points_in_grid(5, 0.1);
         let (reference, listed, forms) = pairs_with_budget(&pos, &grid, 0);
         assert_eq!(reference, listed);
         assert!(forms
