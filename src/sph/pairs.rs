@@ -9,7 +9,8 @@
 //! h = 4r, of which about 34 are within h). The particles are taken in blocks of [`BLOCK`]
 //! consecutive (sorted) particles, and a block keeps its pairs in one of three forms:
 //!
-//! - [`Form::Pairs`]: each pair whole, 20 bytes (about 700 bytes a particle), read as they are;
+//! - [`Form::Pairs`]: each pair whole, 20 bytes (up to about 700 bytes a particle), read as
+//!   they are;
 //! - [`Form::Indices`]: each neighbour's index, 4 bytes a pair (about 140 bytes a particle);
 //! - [`Form::Bits`]: one bit per candidate (about 27 bytes a particle); a pass over the pairs
 //!   lists the cell's candidates again (shared by the cell's particles) and reads the bits,
@@ -34,9 +35,10 @@ pub const BLOCK: usize = 512;
 
 /// The automatic budget for `n` particles: 32 MiB or 32 bytes a particle, whichever is more.
 /// Bits take about 28 bytes a particle (216 candidates at h = 4r, a few more where the fluid
-/// is compressed), so every pair is cached, as indices up to about 200,000 particles (the
-/// fastest form: about 140 bytes a particle) and as bits beyond, where indices would about
-/// double a particle's memory (docs/performance.md, "Memory").
+/// is compressed), so every pair is cached: whole up to about 45,000 particles (the fastest
+/// form, up to about 700 bytes a particle), as indices up to about 220,000 (about 140 bytes a
+/// particle) and as bits beyond, where indices would about double a particle's memory
+/// (docs/performance.md, "DFSPH").
 pub fn auto_budget(n: usize) -> usize {
     (32 << 20).max(32 * n)
 }
