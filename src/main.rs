@@ -65,8 +65,8 @@ enum Command {
     /// Simulate a scene: writes DIR/frames/frame_NNNNN.ply (and the other formats of
     /// [output]), DIR/walls.json, DIR/summary.json and DIR/run.json.
     Run(RunArgs),
-    /// Time the peer's dam break (tank 4 x 3 x 1.5 m, WCSPH, fixed dt) after warm-up steps, or
-    /// with --time-to-solution run it for --duration seconds with CFL steps.
+    /// Time the peer's dam break (tank 4 x 3 x 1.5 m, WCSPH at a fixed dt or DFSPH) after
+    /// warm-up steps, or with --time-to-solution run it for --duration seconds with CFL steps.
     Bench {
         /// Fluid particles (the nearest cube n^3; 27,000 is the peer's r = 0.02 m case).
         #[arg(long, default_value_t = 27_000)]
@@ -86,13 +86,17 @@ enum Command {
         /// Print the report as one JSON object.
         #[arg(long)]
         json: bool,
+        /// The pressure solver: wcsph (fixed step) or dfsph (its CFL rule unless --dt is
+        /// given). Default: wcsph, with --time-to-solution dfsph.
+        #[arg(long, value_enum)]
+        solver: Option<SolverKind>,
+        /// DFSPH: most MiB its cache of neighbour pairs takes ([simulation] pair_cache_mb).
+        #[arg(long)]
+        pair_cache_mb: Option<f64>,
         /// Run --duration simulated seconds with CFL steps and report wall time, steps, solver
         /// iterations, mean compression and max density error (--steps, --warmup, --dt unused).
         #[arg(long)]
         time_to_solution: bool,
-        /// With --time-to-solution: the pressure solver.
-        #[arg(long, value_enum, default_value = "dfsph")]
-        solver: SolverKind,
         /// With --time-to-solution: simulated seconds.
         #[arg(long, default_value_t = 1.0)]
         duration: f64,
@@ -148,6 +152,7 @@ enum Command {
     },
 }
 
+/// `--solver`: a pressure solver by its scene-file name.
 fn main() -> ExitCode {
     match real_main() {
         Ok(code) => code,
@@ -180,8 +185,9 @@ fn real_main() -> Result<ExitCode> {
             dt,
             threads,
             json,
-            time_to_solution,
             solver,
+            pair_cache_mb,
+            time_to_solution,
             duration,
             cfl,
         } => {
@@ -189,9 +195,10 @@ fn real_main() -> Result<ExitCode> {
             if time_to_solution {
                 let options = TimeToSolutionOptions {
                     particles,
-                    solver,
+                    solver: solver.unwrap_or(SolverKind::Dfsph),
                     duration,
                     cfl,
+                    pair_cache_mb,
                 };
                 let report = run_time_to_solution(&options)?;
                 return print_report(&report, json, TimeToSolutionReport::print);
@@ -201,6 +208,8 @@ fn real_main() -> Result<ExitCode> {
                 steps,
                 warmup,
                 dt,
+                solver: solver.unwrap_or(SolverKind::Wcsph),
+                pair_cache_mb,
             })?;
             print_report(&report, json, BenchReport::print)
         }

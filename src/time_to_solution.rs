@@ -29,6 +29,8 @@ pub struct TimeToSolutionOptions {
     pub duration: f64,
     /// CFL number; `None`: the solver's default (the peer's rule for DFSPH).
     pub cfl: Option<f64>,
+    /// DFSPH's `pair_cache_mb` (`None`: the scene default).
+    pub pair_cache_mb: Option<f64>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -74,10 +76,8 @@ pub fn run_time_to_solution(opts: &TimeToSolutionOptions) -> Result<TimeToSoluti
         "--duration must be a positive number of seconds"
     );
     let n = (opts.particles as f64).cbrt().round().max(1.0) as usize;
-    let mut scene = dam_break_scene(n, 1.0)?;
+    let mut scene = dam_break_scene(n, None, opts.solver, opts.pair_cache_mb)?;
     let sim_section = &mut scene.simulation;
-    sim_section.time_step = Auto::Auto;
-    sim_section.solver = opts.solver;
     sim_section.duration = opts.duration;
     if let Some(cfl) = opts.cfl {
         sim_section.cfl = Auto::Value(cfl);

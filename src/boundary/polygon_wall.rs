@@ -318,5 +318,6 @@ impl BoundaryModel for PolygonWall {
             + (self.slot.capacity() + self.in_reach.capacity()) * std::mem::size_of::<u32>()
             + self.exact.as_ref().map_or(0, ExactSolid::heap_bytes)
             + self.patch.heap_bytes()
+            + self.reach.heap_bytes()
     }
 }

@@ -74,6 +74,10 @@ pub struct SimulationSpec {
     pub max_iterations: u32,
     /// DFSPH: upper bound of the CFL step (s).
     pub max_time_step: f64,
+    /// DFSPH: most memory (MiB) its cache of neighbour pairs takes; the pairs beyond it are
+    /// found again from the grid in each pass (same results, more time). Auto: 32 MiB or 32
+    /// bytes per particle, whichever is more.
+    pub pair_cache_mb: Auto,
     /// Distance to a wall plane below which the guard pushes a particle back; auto = r.
     pub wall_gap: Auto,
     /// How a particle samples the walls' density: blended over the voxel grid, or SPEC's
@@ -100,6 +104,7 @@ impl Default for SimulationSpec {
             min_iterations: 2,
             max_iterations: 100,
             max_time_step: 0.005,
+            pair_cache_mb: Auto::Auto,
             wall_gap: Auto::Auto,
             wall_density: WallDensity::Exact,
             domain: None,
@@ -449,6 +454,15 @@ mod tests {
         ))
         .unwrap();
         assert!(s.validate().unwrap_err().contains("min_iterations"));
+        // the pair cache's budget: auto by default, a size in MiB, never negative
+        assert_eq!(s.simulation.pair_cache_mb, Auto::Auto);
+        let read = |v: &str| {
+            Scene::from_toml(&format!("{MINIMAL}[simulation]\npair_cache_mb = {v}\n")).unwrap()
+        };
+        assert_eq!(read("64").simulation.pair_cache_mb, Auto::Value(64.0));
+        read("0").validate().unwrap();
+        let e = read("-1").validate().unwrap_err();
+        assert!(e.contains("pair_cache_mb"), "{e}");
     }
 
     #[test]

@@ -63,7 +63,8 @@ impl SolverKind {
     }
 }
 
-/// DFSPH's stopping rules and step cap (`[simulation]` keys of the same names).
+/// DFSPH's stopping rules, step cap and pair cache (`[simulation]` keys of the same names;
+/// the cache's in MiB).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DfsphParams {
     /// Stop the constant-density solve when the mean predicted compression (rho* - rho0)/rho0
@@ -78,6 +79,10 @@ pub struct DfsphParams {
     pub max_iterations: u32,
     /// Upper bound of the CFL step (s).
     pub max_time_step: f32,
+    /// Most bytes the cache of neighbour pairs may take ([`crate::sph::pairs`]); the pairs
+    /// beyond it are found again in every pass over them. `None`: the automatic budget,
+    /// [`crate::sph::pairs::auto_budget`].
+    pub pair_cache_bytes: Option<usize>,
 }
 
 impl Default for DfsphParams {
@@ -88,6 +93,7 @@ impl Default for DfsphParams {
             min_iterations: 2,
             max_iterations: 100,
             max_time_step: 0.005,
+            pair_cache_bytes: None,
         }
     }
 }
