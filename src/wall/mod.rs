@@ -9,11 +9,13 @@
 //! F_p of sec. 3), `blend` (the weights a particle takes, blended over the voxel grid),
 //! `crossing` (exact mesh queries of the guard), `reach` (which particles may see a voxel),
 //! `solid_integral` (the exact wall density), `near_faces` (the faces it sums per cell),
-//! `solid_union` (the union of overlapping solids it integrates over), `exact_solid` (one
+//! `solid_union` (the union of overlapping solids it integrates over; `convex_part` clips
+//! faces against a convex component), `exact_solid` (one
 //! wall's faces for it).
 
 pub mod blend;
 pub mod boundary;
+pub mod convex_part;
 pub mod crossing;
 pub mod exact_solid;
 pub mod geometry;
