@@ -5,7 +5,7 @@
 //! `topology` (edge adjacency, one-rings, validation), `geometry` (triangle / box, segment and
 //! closest-point primitives), `planes` (face / edge / vertex planes, sec. 5), `voxelizer`
 //! (exact triangle-box voxelization, per-voxel feature choice), `boundary` (the discrete
-//! boundary and its eq. 15 query), `nearest` (the nearest-voxel search), `weights` (F_rho, F_v,
+//! boundary and its eq. 15 query), `nearest` (the nearest-voxel search; `cell_index` maps its query cells to their lists), `weights` (F_rho, F_v,
 //! F_p of sec. 3), `blend` (the weights a particle takes, blended over the voxel grid),
 //! `crossing` (exact mesh queries of the guard), `reach` (which particles may see a voxel),
 //! `solid_integral` (the exact wall density), `near_faces` (the faces it sums per cell),
@@ -15,6 +15,7 @@
 
 pub mod blend;
 pub mod boundary;
+pub mod cell_index;
 pub mod convex_part;
 pub mod crossing;
 pub mod exact_solid;
