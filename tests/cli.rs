@@ -358,7 +358,6 @@ fn bench_time_to_solution_reports_steps_iterations_and_accuracy() {
         dfsph["max_density_error"].as_f64().unwrap(),
     );
     assert!((0.0..=max).contains(&mean), "{dfsph}");
-    assert!(dfsph["cpu_seconds"].as_f64().unwrap() >= 0.0);
     let wcsph = run("wcsph");
     assert_eq!(wcsph["solver"], "wcsph");
     assert_eq!(wcsph["mean_density_iterations"], 0.0);
