@@ -9,13 +9,47 @@ use serde_json::Value;
 
 use glam::{DVec3, Vec3A};
 use polywall::scene::Scene;
+use polywall::sph::params::SolverKind;
 use polywall::world::Simulation;
 
-/// A scene from TOML text whose relative paths resolve against `base`.
-pub fn simulation(toml: &str, base: &Path) -> Simulation {
+/// Two `#[test]`s from one check that takes the pressure solver: the first name runs it with
+/// WCSPH, the second with DFSPH, each with its own attributes (docs, an `#[ignore = "..."]`
+/// that records the figure it fails by), so that both solvers meet the same assertions and
+/// tolerances without a copied test body.
+#[macro_export]
+macro_rules! both_solvers {
+    ($check:expr, $(#[$wa:meta])* $wcsph:ident, $(#[$da:meta])* $dfsph:ident $(,)?) => {
+        #[test]
+        $(#[$wa])*
+        fn $wcsph() {
+            $check(polywall::sph::params::SolverKind::Wcsph)
+        }
+        #[test]
+        $(#[$da])*
+        fn $dfsph() {
+            $check(polywall::sph::params::SolverKind::Dfsph)
+        }
+    };
+}
+
+fn scene(toml: &str, base: &Path) -> Scene {
     let mut scene = Scene::from_toml(toml).expect("scene parses");
     scene.validate().expect("scene is valid");
     scene.base_dir = base.to_path_buf();
+    scene
+}
+
+/// A scene from TOML text whose relative paths resolve against `base`.
+pub fn simulation(toml: &str, base: &Path) -> Simulation {
+    Simulation::from_scene(&scene(toml, base)).expect("scene builds")
+}
+
+/// The same, run with `solver` whatever the text says (its other keys unchanged: DFSPH picks
+/// its own CFL step where `cfl` is auto, and reads `speed_of_sound` only in the artificial
+/// viscosity).
+pub fn simulation_with(toml: &str, base: &Path, solver: SolverKind) -> Simulation {
+    let mut scene = scene(toml, base);
+    scene.simulation.solver = solver;
     Simulation::from_scene(&scene).expect("scene builds")
 }
 
