@@ -1,13 +1,15 @@
 //! Fluid at rest in a box tank (SPEC sec. 10): after settling, density at faces, edges and
 //! corners (binned apart) is rho0 like the bulk, the bulk's pressure gradient is -rho0 g and its
 //! floor value rho0 g H, the walls' force carries the fluid's weight, and the fluid is at rest;
-//! each with the tank's walls on voxel faces and shifted half a voxel. Checks that fail today
-//! are ignored with the measured figure in their reason.
+//! each with the tank's walls on voxel faces and shifted half a voxel, and each for both
+//! pressure solvers (the same scene and bounds). Checks that fail today are ignored with the
+//! measured figure in their reason.
 
 mod common;
 
-use common::simulation;
+use common::{simulation, simulation_with};
 use glam::Vec3A;
+use polywall::sph::params::SolverKind;
 use polywall::world::Simulation;
 
 const R: f32 = 0.01;
@@ -19,7 +21,7 @@ const W: f32 = 0.32;
 /// The tank's walls lie on voxel faces (the voxel grid starts at the origin); `offset` shifts
 /// the whole scene along the diagonal. Returns the simulation and the free-surface height above
 /// the floor (mean height of the top layer + r).
-fn settled_tank(offset: f32) -> (Simulation, f32) {
+fn settled_tank(solver: SolverKind, offset: f32) -> (Simulation, f32) {
     let (lo, top, fill) = (offset, W + offset, 0.2 + offset);
     let toml = format!(
         r#"
@@ -37,7 +39,7 @@ fn settled_tank(offset: f32) -> (Simulation, f32) {
         "#,
         0.3 + offset
     );
-    let mut sim = simulation(&toml, std::path::Path::new("."));
+    let mut sim = simulation_with(&toml, std::path::Path::new("."), solver);
     while sim.solver.time < 3.0 {
         sim.step(1.0);
     }
@@ -59,9 +61,8 @@ fn side_dist(x: Vec3A) -> f32 {
 
 /// Density next to walls, edges and corners equals rho0 like the bulk (no deficiency), as one
 /// mean over every particle within h of a wall (the features apart: the tests below).
-#[test]
-fn hydrostatic_tank_has_rest_density_next_to_walls() {
-    let w = settled_window();
+fn assert_rest_density_next_to_walls(solver: SolverKind) {
+    let w = settled_window(solver);
     let near = w.near_wall();
     let bulk = w.feature(Feature::Bulk);
     println!(
@@ -80,6 +81,12 @@ fn hydrostatic_tank_has_rest_density_next_to_walls() {
         bulk.0
     );
 }
+
+both_solvers!(
+    assert_rest_density_next_to_walls,
+    hydrostatic_tank_has_rest_density_next_to_walls,
+    hydrostatic_tank_has_rest_density_next_to_walls_dfsph,
+);
 
 /// Where a particle of the tank is, by how many of its walls (4 sides and the floor) lie
 /// within the kernel support h of it: none (bulk), one (a face), two (an edge), three (a corner).
@@ -108,8 +115,8 @@ fn feature(x: Vec3A, h: f32) -> Feature {
 /// compression; a corner fails where its pinned particles cannot make up a missing wall.
 const FEATURE_BOUND: f64 = 0.005;
 
-fn assert_feature_density(which: Feature) {
-    let w = settled_window();
+fn assert_feature_density(solver: SolverKind, which: Feature) {
+    let w = settled_window(solver);
     let (e, n) = w.feature(which);
     let bulk = w.feature(Feature::Bulk);
     println!(
@@ -125,31 +132,35 @@ fn assert_feature_density(which: Feature) {
     );
 }
 
-/// Particles within h of exactly one wall (a side or the floor) have rest density on average.
-#[test]
-fn hydrostatic_tank_has_rest_density_at_faces() {
-    assert_feature_density(Feature::Face);
-}
+both_solvers!(
+    |s| assert_feature_density(s, Feature::Face),
+    /// Particles within h of exactly one wall (a side or the floor) have rest density on average.
+    hydrostatic_tank_has_rest_density_at_faces,
+    hydrostatic_tank_has_rest_density_at_faces_dfsph,
+);
 
-/// Particles within h of two walls (a vertical edge, or where a side meets the floor).
-#[test]
-fn hydrostatic_tank_has_rest_density_at_edges() {
-    assert_feature_density(Feature::Edge);
-}
+both_solvers!(
+    |s| assert_feature_density(s, Feature::Edge),
+    /// Particles within h of two walls (a vertical edge, or where a side meets the floor).
+    hydrostatic_tank_has_rest_density_at_edges,
+    #[ignore = "fails with DFSPH: +0.879 % of rho0 (3,584 samples over 3.0-3.5 s), bulk -0.179 %; see docs/validation.md"]
+    hydrostatic_tank_has_rest_density_at_edges_dfsph,
+);
 
-/// Particles within h of two sides and the floor (the four floor corners).
-#[test]
-#[ignore = "measured +0.510 % of rho0 (320 samples over 3.0-3.5 s; +0.481 % off the voxel grid), bulk +0.254 %: the exact wall (M15) lifted it from -1.448 %; the floor corners lie deeper than the mean particle, and the wall layer is held by the guard (the weight test)"]
-fn hydrostatic_tank_has_rest_density_at_corners() {
-    assert_feature_density(Feature::Corner);
-}
+both_solvers!(
+    |s| assert_feature_density(s, Feature::Corner),
+    /// Particles within h of two sides and the floor (the four floor corners).
+    #[ignore = "measured +0.510 % of rho0 (320 samples over 3.0-3.5 s; +0.481 % off the voxel grid), bulk +0.254 %: the exact wall (M15) lifted it from -1.448 %; the floor corners lie deeper than the mean particle, and the wall layer is held by the guard (the weight test)"]
+    hydrostatic_tank_has_rest_density_at_corners,
+    #[ignore = "fails with DFSPH: +1.381 % of rho0 (500 samples over 3.0-3.5 s), bulk -0.179 %; see docs/validation.md"]
+    hydrostatic_tank_has_rest_density_at_corners_dfsph,
+);
 
 /// Pressed particles keep their distance: a pressure force that fades as r -> 0 (the poly6
 /// gradient) let pairs collapse, and the guard once merged particles at concave corners. A
 /// pair closer than r (half the lattice spacing) has lost half its spacing.
-#[test]
-fn hydrostatic_tank_has_no_collapsed_pairs() {
-    let (sim, _) = settled_tank(0.0);
+fn assert_no_collapsed_pairs(solver: SolverKind) {
+    let (sim, _) = settled_tank(solver, 0.0);
     let p = &sim.solver.particles.pos;
     let r = sim.solver.params.radius;
     let mut nearest = f32::MAX;
@@ -167,6 +178,13 @@ fn hydrostatic_tank_has_no_collapsed_pairs() {
     );
     assert_eq!(close, 0, "pairs closer than r (nearest {nearest} m)");
 }
+
+both_solvers!(
+    assert_no_collapsed_pairs,
+    hydrostatic_tank_has_no_collapsed_pairs,
+    #[ignore = "fails with DFSPH: 1,684 pairs closer than r at 3 s, the nearest 0.000 r apart, the settled surface 7.1 % below H: its solves use the poly6 gradient, which fades as r -> 0; see docs/validation.md"]
+    hydrostatic_tank_has_no_collapsed_pairs_dfsph,
+);
 
 /// Least-squares p = a z + b over the bulk (away from side walls, floor and surface):
 /// returns (dp/dz, p at the floor).
@@ -231,20 +249,23 @@ impl Window {
     }
 }
 
-/// The window of the tank on the voxel grid, measured once and shared by the tests that judge it.
-fn settled_window() -> &'static Window {
-    static WINDOW: std::sync::OnceLock<Window> = std::sync::OnceLock::new();
-    WINDOW.get_or_init(|| measure_settled_window(0.0))
+/// The windows of the tank, per solver and position, each measured once and shared by the
+/// tests that judge it.
+static WINDOWS: [[std::sync::OnceLock<Window>; 2]; 2] =
+    [const { [const { std::sync::OnceLock::new() }; 2] }; 2];
+
+/// The window of the tank on the voxel grid.
+fn settled_window(solver: SolverKind) -> &'static Window {
+    WINDOWS[solver as usize][0].get_or_init(|| measure_settled_window(solver, 0.0))
 }
 
 /// The window of the tank shifted half a voxel (its walls through voxel centres).
-fn off_grid_window() -> &'static Window {
-    static WINDOW: std::sync::OnceLock<Window> = std::sync::OnceLock::new();
-    WINDOW.get_or_init(|| measure_settled_window(0.5 * 2.0 * R))
+fn off_grid_window(solver: SolverKind) -> &'static Window {
+    WINDOWS[solver as usize][1].get_or_init(|| measure_settled_window(solver, 0.5 * 2.0 * R))
 }
 
-fn measure_settled_window(offset: f32) -> Window {
-    let (mut sim, surface) = settled_tank(offset);
+fn measure_settled_window(solver: SolverKind, offset: f32) -> Window {
+    let (mut sim, surface) = settled_tank(solver, offset);
     let g = 9.81f64;
     let rho0 = sim.solver.params.rho0 as f64;
     let h = sim.solver.params.h;
@@ -299,7 +320,8 @@ fn measure_settled_window(offset: f32) -> Window {
             }
         }
         println!(
-            "snapshot {k}: dp/dz {s:.0} Pa/m, p(0) {f:.0} Pa, rms speed {:.4} m/s",
+            "{} offset {offset} m, snapshot {k}: dp/dz {s:.0} Pa/m, p(0) {f:.0} Pa, rms speed {:.4} m/s",
+            solver.name(),
             ms.sqrt()
         );
     }
@@ -315,7 +337,8 @@ fn measure_settled_window(offset: f32) -> Window {
         format!("{f:?} {:+.3} % (n {n})", 100.0 * e)
     };
     println!(
-        "offset {offset} m: mean bulk fit dp/dz = {:.0} Pa/m = {:.4} of -rho0 g ({:.0}); p(0) = {:.4} rho0 g H (H = {depth:.4} m, the water's depth at rho0; settled surface {surface:.4} m, {:+.1} % off H); largest rms speed {:.4} sqrt(g H); wall force {:.4} M g (time mean; single steps {:.4}-{:.4}), guard {:.4} M g ({:.1} plane pushes per step); density {}, {}, {}, {}",
+        "{}, offset {offset} m: mean bulk fit dp/dz = {:.0} Pa/m = {:.4} of -rho0 g ({:.0}); p(0) = {:.4} rho0 g H (H = {depth:.4} m, the water's depth at rho0; settled surface {surface:.4} m, {:+.1} % off H); largest rms speed {:.4} sqrt(g H); wall force {:.4} M g (time mean; single steps {:.4}-{:.4}), guard {:.4} M g ({:.1} plane pushes per step); density {}, {}, {}, {}",
+        solver.name(),
         w.slope,
         w.slope / w.gradient,
         w.gradient,
@@ -339,27 +362,33 @@ fn measure_settled_window(offset: f32) -> Window {
 /// extrapolated to the floor, within 5 %. H is the depth of the water at rest density (its
 /// weight per floor area is rho0 g H, whatever its packing), not the surface the settled
 /// particles show: WCSPH's clamped free surface crowds its top layer, which sits 2.7 % lower.
-#[test]
-#[ignore = "measured 1.061 rho0 g H over 3.0-3.5 s (1.041 with the blended wall, which passed): the bulk fit extrapolates an 8.3 % too steep gradient (the ignored gradient test) through a wall layer the guard holds up (the ignored weight test: the walls carry 0.53 M g)"]
-fn hydrostatic_tank_has_hydrostatic_bottom_pressure() {
-    let floor = settled_window().floor;
+fn assert_bottom_pressure(w: &Window) {
+    let floor = w.floor;
     assert!(
         (floor - 1.0).abs() < 0.05,
         "bottom pressure {floor} rho0 g H"
     );
 }
 
-/// The same with the tank's walls through voxel centres.
-#[test]
-#[ignore = "measured 1.061 rho0 g H over 3.0-3.5 s (1.049 with the blended wall, which passed): as on the voxel grid"]
-fn hydrostatic_tank_off_the_voxel_grid_has_hydrostatic_bottom_pressure() {
-    let floor = off_grid_window().floor;
-    assert!(
-        (floor - 1.0).abs() < 0.05,
-        "bottom pressure {floor} rho0 g H"
-    );
-}
+both_solvers!(
+    |s| assert_bottom_pressure(settled_window(s)),
+    #[ignore = "measured 1.061 rho0 g H over 3.0-3.5 s (1.041 with the blended wall, which passed): the bulk fit extrapolates an 8.3 % too steep gradient (the ignored gradient test) through a wall layer the guard holds up (the ignored weight test: the walls carry 0.53 M g)"]
+    hydrostatic_tank_has_hydrostatic_bottom_pressure,
+    #[ignore = "fails with DFSPH: 0.815 rho0 g H over 3.0-3.5 s (bulk fit); see docs/validation.md"]
+    hydrostatic_tank_has_hydrostatic_bottom_pressure_dfsph,
+);
 
+both_solvers!(
+    |s| assert_bottom_pressure(off_grid_window(s)),
+    /// The same with the tank's walls through voxel centres.
+    #[ignore = "measured 1.061 rho0 g H over 3.0-3.5 s (1.049 with the blended wall, which passed): as on the voxel grid"]
+    hydrostatic_tank_off_the_voxel_grid_has_hydrostatic_bottom_pressure,
+    #[ignore = "fails with DFSPH: 0.767 rho0 g H over 3.0-3.5 s (bulk fit); see docs/validation.md"]
+    hydrostatic_tank_off_the_voxel_grid_has_hydrostatic_bottom_pressure_dfsph,
+);
+
+/// The bulk's pressure gradient is -rho0 g within 5 %: the bottom-pressure check alone lets a
+/// wrong gradient pass when the surface is off the other way.
 fn assert_gradient(w: &Window) {
     let ratio = w.slope / w.gradient;
     assert!(
@@ -369,21 +398,27 @@ fn assert_gradient(w: &Window) {
     );
 }
 
-/// The bulk's pressure gradient is -rho0 g within 5 %: the bottom-pressure check alone lets a
-/// wrong gradient pass when the surface is off the other way.
-#[test]
-#[ignore = "measured dp/dz = 1.083 of -rho0 g (-10,625 Pa/m against -9,810) over 3.0-3.5 s: the settled WCSPH column is 8.3 % too steep in its bulk (1.065 with the blended wall)"]
-fn hydrostatic_tank_has_pressure_gradient_rho0_g() {
-    assert_gradient(settled_window());
-}
+both_solvers!(
+    |s| assert_gradient(settled_window(s)),
+    #[ignore = "measured dp/dz = 1.083 of -rho0 g (-10,625 Pa/m against -9,810) over 3.0-3.5 s: the settled WCSPH column is 8.3 % too steep in its bulk (1.065 with the blended wall)"]
+    hydrostatic_tank_has_pressure_gradient_rho0_g,
+    #[ignore = "fails with DFSPH: dp/dz = 0.901 of -rho0 g (-8,842 Pa/m against -9,810) over 3.0-3.5 s; see docs/validation.md"]
+    hydrostatic_tank_has_pressure_gradient_rho0_g_dfsph,
+);
 
-/// The same with the tank's walls through voxel centres.
-#[test]
-#[ignore = "measured dp/dz = 1.088 of -rho0 g (-10,676 Pa/m against -9,810) over 3.0-3.5 s: the settled WCSPH column is 8.8 % too steep in its bulk (1.091 with the blended wall)"]
-fn hydrostatic_tank_off_the_voxel_grid_has_pressure_gradient_rho0_g() {
-    assert_gradient(off_grid_window());
-}
+both_solvers!(
+    |s| assert_gradient(off_grid_window(s)),
+    /// The same with the tank's walls through voxel centres.
+    #[ignore = "measured dp/dz = 1.088 of -rho0 g (-10,676 Pa/m against -9,810) over 3.0-3.5 s: the settled WCSPH column is 8.8 % too steep in its bulk (1.091 with the blended wall)"]
+    hydrostatic_tank_off_the_voxel_grid_has_pressure_gradient_rho0_g,
+    #[ignore = "fails with DFSPH: dp/dz = 0.836 of -rho0 g (-8,204 Pa/m against -9,810) over 3.0-3.5 s; see docs/validation.md"]
+    hydrostatic_tank_off_the_voxel_grid_has_pressure_gradient_rho0_g_dfsph,
+);
 
+/// The floor carries the fluid's weight: the tank's vertical wall force on the fluid, averaged
+/// over the window, is M g within 1 %. Pair forces cancel in pairs, so at rest this is what
+/// must hold the water up; a wall too weak lets the guard carry the water instead (its pushes
+/// are not wall force), and a fluid still settling shows as a mean acceleration.
 fn assert_floor_carries_weight(w: &Window) {
     assert!(
         (w.force - 1.0).abs() < 0.01,
@@ -392,47 +427,52 @@ fn assert_floor_carries_weight(w: &Window) {
     );
 }
 
-/// The floor carries the fluid's weight: the tank's vertical wall force on the fluid, averaged
-/// over the window, is M g within 1 %. Pair forces cancel in pairs, so at rest this is what
-/// must hold the water up; a wall too weak lets the guard carry the water instead (its pushes
-/// are not wall force), and a fluid still settling shows as a mean acceleration.
-#[test]
-#[ignore = "measured 0.532 M g over 3.0-3.5 s, the guard 0.468 M g (752 plane pushes per step; 0.451 with the blended wall): the energy-consistent wall term does not balance a uniform pressure, so the guard holds the wall layer at the gap (docs/validation.md)"]
-fn hydrostatic_tank_floor_carries_the_weight() {
-    assert_floor_carries_weight(settled_window());
-}
+both_solvers!(
+    |s| assert_floor_carries_weight(settled_window(s)),
+    #[ignore = "measured 0.532 M g over 3.0-3.5 s, the guard 0.468 M g (752 plane pushes per step; 0.451 with the blended wall): the energy-consistent wall term does not balance a uniform pressure, so the guard holds the wall layer at the gap (docs/validation.md)"]
+    hydrostatic_tank_floor_carries_the_weight,
+    #[ignore = "fails with DFSPH: 0.589 M g over 3.0-3.5 s, the guard 0.411 M g (983 plane pushes per step); see docs/validation.md"]
+    hydrostatic_tank_floor_carries_the_weight_dfsph,
+);
 
-/// The same with the tank's walls through voxel centres.
-#[test]
-#[ignore = "measured 0.533 M g over 3.0-3.5 s, the guard 0.467 M g (750 plane pushes per step; 0.522 with the blended wall): as on the voxel grid, the guard holds the wall layer at the gap"]
-fn hydrostatic_tank_off_the_voxel_grid_floor_carries_the_weight() {
-    assert_floor_carries_weight(off_grid_window());
-}
+both_solvers!(
+    |s| assert_floor_carries_weight(off_grid_window(s)),
+    /// The same with the tank's walls through voxel centres.
+    #[ignore = "measured 0.533 M g over 3.0-3.5 s, the guard 0.467 M g (750 plane pushes per step; 0.522 with the blended wall): as on the voxel grid, the guard holds the wall layer at the gap"]
+    hydrostatic_tank_off_the_voxel_grid_floor_carries_the_weight,
+    #[ignore = "fails with DFSPH: 0.593 M g over 3.0-3.5 s, the guard 0.407 M g (983 plane pushes per step); see docs/validation.md"]
+    hydrostatic_tank_off_the_voxel_grid_floor_carries_the_weight_dfsph,
+);
 
 /// The settled column is at rest: rms speed below 1 % of sqrt(g H) in every snapshot.
-#[test]
-fn hydrostatic_tank_comes_to_rest() {
-    let rms = settled_window().rms;
+fn assert_at_rest(w: &Window) {
+    let rms = w.rms;
     assert!(rms < 0.01, "residual rms speed {rms} sqrt(g H)");
 }
 
-/// The same tank shifted by half a voxel, so that its walls pass through voxel centres: no
-/// alignment of mesh and voxel grid is special for a user's scene.
-#[test]
-fn hydrostatic_tank_off_the_voxel_grid_comes_to_rest() {
-    let rms = off_grid_window().rms;
-    assert!(rms < 0.01, "residual rms speed {rms} sqrt(g H)");
-}
+both_solvers!(
+    |s| assert_at_rest(settled_window(s)),
+    hydrostatic_tank_comes_to_rest,
+    #[ignore = "fails with DFSPH: largest rms speed 0.0313 sqrt(g H) over 3.0-3.5 s (bound 0.01); see docs/validation.md"]
+    hydrostatic_tank_comes_to_rest_dfsph,
+);
+
+both_solvers!(
+    |s| assert_at_rest(off_grid_window(s)),
+    /// The same tank shifted by half a voxel, so that its walls pass through voxel centres: no
+    /// alignment of mesh and voxel grid is special for a user's scene.
+    hydrostatic_tank_off_the_voxel_grid_comes_to_rest,
+    #[ignore = "fails with DFSPH: largest rms speed 0.0332 sqrt(g H) over 3.0-3.5 s (bound 0.01); see docs/validation.md"]
+    hydrostatic_tank_off_the_voxel_grid_comes_to_rest_dfsph,
+);
 
 /// The shipped tank (examples/hydrostatic) at its own settings, the default artificial
 /// viscosity included, comes to rest as the tests' more viscous tank does: after 3 s, rms speed
 /// below 1 % of sqrt(g H) in 10 snapshots 0.05 s apart.
-#[test]
-#[ignore = "measured 0.0955 sqrt(g H) largest rms speed over 3.0-3.5 s (0.1045 with the blended wall): at the default artificial viscosity 0.02 the shipped tank still sloshes, 10x the bound"]
-fn shipped_hydrostatic_tank_comes_to_rest_at_default_settings() {
+fn shipped_tank_comes_to_rest(solver: SolverKind) {
     let dir = common::examples_dir().join("hydrostatic");
     let text = std::fs::read_to_string(dir.join("scene.toml")).unwrap();
-    let mut sim = simulation(&text, &dir);
+    let mut sim = simulation_with(&text, &dir, solver);
     let prm = &sim.solver.params;
     let area = 0.2f64 * 0.2; // the shipped box's floor
     let depth = sim.solver.particles.len() as f64 * prm.mass as f64 / (prm.rho0 as f64 * area);
@@ -451,19 +491,29 @@ fn shipped_hydrostatic_tank_comes_to_rest_at_default_settings() {
         rms = rms.max(ms.sqrt() / vref);
     }
     println!(
-        "shipped tank (artificial viscosity {}): largest rms speed {rms:.4} sqrt(g H) (H = {depth:.4} m)",
+        "shipped tank, {} (artificial viscosity {}): largest rms speed {rms:.4} sqrt(g H) (H = {depth:.4} m)",
+        solver.name(),
         sim.solver.params.artificial_viscosity
     );
     assert!(rms < 0.01, "residual rms speed {rms} sqrt(g H)");
 }
 
+both_solvers!(
+    shipped_tank_comes_to_rest,
+    #[ignore = "measured 0.0955 sqrt(g H) largest rms speed over 3.0-3.5 s (0.1045 with the blended wall): at the default artificial viscosity 0.02 the shipped tank still sloshes, 10x the bound"]
+    shipped_hydrostatic_tank_comes_to_rest_at_default_settings,
+    #[ignore = "fails with DFSPH: largest rms speed 0.0517 sqrt(g H) over 3.0-3.5 s (bound 0.01); see docs/validation.md"]
+    shipped_hydrostatic_tank_comes_to_rest_at_default_settings_dfsph,
+);
+
 /// Interior particles of a fluid block start exactly at rest density (the mass is calibrated
-/// to the lattice), so a block at rest has no start-up pressure in its bulk.
-#[test]
-fn interior_lattice_particles_start_at_rest_density() {
-    let mut sim = simulation(
+/// to the lattice), so a block at rest has no start-up pressure in its bulk; each solver
+/// computes the densities in its own pass.
+fn interior_lattice_starts_at_rest_density(solver: SolverKind) {
+    let mut sim = simulation_with(
         "[simulation]\nparticle_radius = 0.01\ngravity = [0.0, 0.0, 0.0]\n[[fluid_block]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.2, 0.2, 0.2]\n",
         std::path::Path::new("."),
+        solver,
     );
     sim.step(1e-6);
     let p = &sim.solver.particles;
@@ -482,11 +532,19 @@ fn interior_lattice_particles_start_at_rest_density() {
     assert!(n >= 27);
 }
 
+both_solvers!(
+    interior_lattice_starts_at_rest_density,
+    interior_lattice_particles_start_at_rest_density,
+    interior_lattice_particles_start_at_rest_density_dfsph,
+);
+
 /// A closed box completely filled with fluid, without gravity: nothing drives it, so its
 /// kinetic energy can never exceed the elastic energy the start-up lattice stores (the Tait
 /// internal energy m int p / rho^2 d rho of each particle after the first step). SPEC's
 /// pressure terms break this; the energy-consistent terms keep it. The guard's gap is r/2
-/// here: the default gap r holds the wall layer so firmly that it hides the pump.
+/// here: the default gap r holds the wall layer so firmly that it hides the pump. WCSPH only:
+/// its budget is the Tait energy and it compares WCSPH's two pressure terms; DFSPH's own
+/// closed box is in tests/dfsph.rs.
 #[test]
 fn closed_full_box_without_gravity_gains_no_energy() {
     let scene = |terms: &str| {
