@@ -195,3 +195,61 @@ pub fn prism(section: &[(f64, f64)], y0: f64, y1: f64) -> polywall::wall::TriMes
         triangles,
     }
 }
+
+/// Advances to `t_end`, counting after every step the particles inside the walls at their
+/// poses then; returns the sum of those counts.
+pub fn advance(sim: &mut Simulation, t_end: f64) -> usize {
+    let mut inside = 0;
+    while sim.solver.time < t_end - 1e-9 {
+        sim.step((t_end - sim.solver.time) as f32);
+        inside += particles_inside_walls_now(sim);
+    }
+    inside
+}
+
+/// Particles inside any solid or container wall at the current time, by each wall's exact
+/// inside test of its original mesh (ray-crossing parity, `wall::inside`), the particle mapped
+/// into the wall's body frame by the scene's motion at that time: not the discrete boundary
+/// the solver's walls and guard use. Cheap enough to run after every step.
+pub fn particles_inside_walls_now(sim: &Simulation) -> usize {
+    let t = sim.solver.time;
+    let pos = &sim.solver.particles.pos;
+    sim.solver
+        .walls
+        .iter()
+        .map(|w| {
+            let contains = w.contains_at(t);
+            pos.iter().filter(|&&p| contains(p)).count()
+        })
+        .sum()
+}
+
+/// The free surface as points: the highest particle of every `cell` x `cell` column of the
+/// horizontal plane, relative to `origin`. (The surface lies about r above these centres, the
+/// same everywhere, so fits below absorb it into their constant.)
+pub fn surface_points(sim: &Simulation, origin: Vec3A, cell: f32) -> Vec<Vec3A> {
+    let mut top = std::collections::HashMap::<(i32, i32), Vec3A>::new();
+    for &x in &sim.solver.particles.pos {
+        let x = x - origin;
+        let key = ((x.x / cell).floor() as i32, (x.y / cell).floor() as i32);
+        let e = top.entry(key).or_insert(x);
+        if x.z > e.z {
+            *e = x;
+        }
+    }
+    top.into_values().collect()
+}
+
+/// Least-squares line y = c0 + c1 x through `points`; returns (c0, c1, rms residual).
+pub fn fit_line(points: &[(f32, f32)]) -> (f32, f32, f32) {
+    let n = points.len() as f32;
+    let (mx, my) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
+    let sxy: f32 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f32 = points.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum();
+    let c1 = sxy / sxx;
+    let c0 = my - c1 * mx;
+    let r2: f32 = points.iter().map(|p| (p.1 - c0 - c1 * p.0).powi(2)).sum();
+    (c0, c1, (r2 / n).sqrt())
+}
