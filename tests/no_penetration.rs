@@ -2,12 +2,15 @@
 //! solver: the winding number of the original mesh for solids and containers, and a segment test
 //! of each step's motion against the original triangles for shells, after every step. Each test
 //! also asserts that the guard acted: a run the soft wall forces alone keep dry does not test
-//! the protection.
+//! the protection. Each test runs for both pressure solvers (the guard is the same fallback
+//! after either).
 
 mod common;
 
-use common::{assert_guard_acted, examples_dir, run_until, segment_crosses_triangle, simulation};
+use common::simulation_with;
+use common::{assert_guard_acted, examples_dir, run_until, segment_crosses_triangle};
 use glam::DVec3;
+use polywall::sph::params::SolverKind;
 use polywall::wall::WallKind;
 use polywall::world::Simulation;
 
@@ -56,9 +59,8 @@ fn check_no_penetration(sim: &mut Simulation, t_end: f64) -> (usize, usize) {
     (inside_max, crossings)
 }
 
-#[test]
-fn dam_break_stays_in_its_box() {
-    let mut sim = simulation(
+fn dam_break(solver: SolverKind) {
+    let mut sim = simulation_with(
         r#"
         [simulation]
         particle_radius = 0.01
@@ -69,9 +71,16 @@ fn dam_break_stays_in_its_box() {
         box = { min = [0.0, 0.0, 0.0], max = [0.48, 0.16, 0.4] }
         "#,
         std::path::Path::new("."),
+        solver,
     );
     assert_eq!(check_no_penetration(&mut sim, 0.6), (0, 0));
 }
+
+both_solvers!(
+    dam_break,
+    dam_break_stays_in_its_box,
+    dam_break_stays_in_its_box_dfsph,
+);
 
 /// A closed cube mesh written here, so the test does not depend on a loader of ours beyond OBJ.
 fn cube_obj(dir: &std::path::Path, lo: DVec3, hi: DVec3) -> std::path::PathBuf {
@@ -106,15 +115,14 @@ fn temp_dir(name: &str) -> std::path::PathBuf {
     d
 }
 
-#[test]
-fn fast_jet_onto_a_solid_cube_does_not_enter_it() {
-    let dir = temp_dir("cube");
+fn jet_onto_a_cube(solver: SolverKind) {
+    let dir = temp_dir(&format!("cube_{}", solver.name()));
     cube_obj(
         &dir,
         DVec3::new(-0.05, -0.05, 0.0),
         DVec3::new(0.05, 0.05, 0.1),
     );
-    let mut sim = simulation(
+    let mut sim = simulation_with(
         r#"
         [simulation]
         particle_radius = 0.005
@@ -134,20 +142,26 @@ fn fast_jet_onto_a_solid_cube_does_not_enter_it() {
         box = { min = [-0.2, -0.2, -0.05], max = [0.2, 0.2, 0.35] }
         "#,
         &dir,
+        solver,
     );
     assert_eq!(sim.solver.walls[0].kind, WallKind::Solid);
     assert_eq!(check_no_penetration(&mut sim, 0.3), (0, 0));
 }
 
-#[test]
-fn fast_jet_onto_a_thin_shell_does_not_pass_through() {
-    let dir = temp_dir("shell");
+both_solvers!(
+    jet_onto_a_cube,
+    fast_jet_onto_a_solid_cube_does_not_enter_it,
+    fast_jet_onto_a_solid_cube_does_not_enter_it_dfsph,
+);
+
+fn jet_onto_a_shell(solver: SolverKind) {
+    let dir = temp_dir(&format!("shell_{}", solver.name()));
     // a square plate of 8 triangles around a centre vertex, tilted, open (so a shell)
     let obj = "v -0.1 -0.1 0.0\nv 0.0 -0.1 0.01\nv 0.1 -0.1 0.0\nv -0.1 0.0 0.01\nv 0.0 0.0 0.03\n\
                v 0.1 0.0 0.01\nv -0.1 0.1 0.0\nv 0.0 0.1 0.01\nv 0.1 0.1 0.0\n\
                f 1 2 5\nf 1 5 4\nf 2 3 6\nf 2 6 5\nf 4 5 8\nf 4 8 7\nf 5 6 9\nf 5 9 8\n";
     std::fs::write(dir.join("plate.obj"), obj).unwrap();
-    let mut sim = simulation(
+    let mut sim = simulation_with(
         r#"
         [simulation]
         particle_radius = 0.004
@@ -163,26 +177,38 @@ fn fast_jet_onto_a_thin_shell_does_not_pass_through() {
         box = { min = [-0.2, -0.2, -0.1], max = [0.2, 0.2, 0.2] }
         "#,
         &dir,
+        solver,
     );
     assert_eq!(sim.solver.walls[0].kind, WallKind::Shell);
     assert_eq!(check_no_penetration(&mut sim, 0.25), (0, 0));
 }
 
-#[test]
-fn mountain_example_keeps_water_on_its_side() {
+both_solvers!(
+    jet_onto_a_shell,
+    fast_jet_onto_a_thin_shell_does_not_pass_through,
+    fast_jet_onto_a_thin_shell_does_not_pass_through_dfsph,
+);
+
+fn mountain_example(solver: SolverKind) {
     let dir = examples_dir().join("mountain");
     let text = std::fs::read_to_string(dir.join("scene.toml")).unwrap();
-    let mut sim = simulation(&text, &dir);
+    let mut sim = simulation_with(&text, &dir, solver);
     assert_eq!(check_no_penetration(&mut sim, 0.4), (0, 0));
 }
+
+both_solvers!(
+    mountain_example,
+    mountain_example_keeps_water_on_its_side,
+    mountain_example_keeps_water_on_its_side_dfsph,
+);
 
 /// One particle thrown at the floor faster than a wall's reach per step (12 cm in one fixed
 /// 1 ms step, from 10.5 cm above the floor; h = 2 cm): at the start of the step no voxel was
 /// within reach, so no plane pushes it, and only the exact segment test against the mesh can
-/// stop it. The other tests here are kept dry by the plane pushes alone (0 crossings).
-#[test]
-fn particle_jumping_past_the_walls_reach_is_stopped_by_the_crossing_test() {
-    let mut sim = simulation(
+/// stop it. The other tests here are kept dry by the plane pushes alone (0 crossings). The
+/// fixed step is the test's point, so DFSPH runs at it too instead of its CFL step.
+fn particle_jumping_past_the_reach(solver: SolverKind) {
+    let mut sim = simulation_with(
         r#"
         [simulation]
         particle_radius = 0.005
@@ -198,6 +224,7 @@ fn particle_jumping_past_the_walls_reach_is_stopped_by_the_crossing_test() {
         box = { min = [0.0, 0.0, 0.0], max = [0.2, 0.2, 0.2] }
         "#,
         std::path::Path::new("."),
+        solver,
     );
     assert_eq!(sim.solver.particles.len(), 1);
     assert_eq!(check_no_penetration(&mut sim, 0.005), (0, 0));
@@ -209,3 +236,9 @@ fn particle_jumping_past_the_walls_reach_is_stopped_by_the_crossing_test() {
     );
     assert!(x.z >= 0.0 && x.z < 0.01, "stopped at {x}, not on the floor");
 }
+
+both_solvers!(
+    particle_jumping_past_the_reach,
+    particle_jumping_past_the_walls_reach_is_stopped_by_the_crossing_test,
+    particle_jumping_past_the_walls_reach_is_stopped_by_the_crossing_test_dfsph,
+);
