@@ -1,7 +1,8 @@
 //! Reduced versions of `polywall experiment ...` (SPEC sec. 10), each checked against facts
 //! that do not depend on the solver: the analytic slope acceleration g sin(theta), rest density
 //! next to walls, the symmetry of a symmetric drop, the winding-number inside test of the
-//! catching tank and a segment-parity test of the mountain shell.
+//! catching tank and a segment-parity test of the mountain shell; each run for both pressure
+//! solvers.
 
 mod common;
 
@@ -11,27 +12,35 @@ use glam::DVec3;
 use polywall::boundary::BoundaryMethod;
 use polywall::boundary::Slip;
 use polywall::experiment::{hydrostatic, inclined_plane, mountain};
+use polywall::sph::params::SolverKind;
 
-fn temp_dir(name: &str) -> PathBuf {
-    std::env::temp_dir().join(format!("polywall_exp_{name}_{}", std::process::id()))
+/// A run directory of its own for each test, wall model and solver (the two solvers' variants
+/// run at the same time in one process).
+fn temp_dir(name: &str, model: BoundaryMethod, solver: SolverKind) -> PathBuf {
+    std::env::temp_dir().join(format!(
+        "polywall_exp_{name}_{}_{}_{}",
+        model.name(),
+        solver.name(),
+        std::process::id()
+    ))
 }
 
 /// Fails when the reconstructed wall's centre-of-mass acceleration along a free-slip slope that
 /// lines up with no voxel axis is more than 3 % off g sin(theta). The particle-wall baseline is
 /// run and printed alongside for the record.
-#[test]
-fn reconstructed_slope_acceleration_is_g_sin_theta() {
+fn slope_acceleration(solver: SolverKind) {
     let ramp = inclined_plane::Ramp {
         theta_deg: 20.0,
         phi_deg: 17.0,
         slip: Slip::FreeSlip,
     };
     for model in BoundaryMethod::BOTH {
-        let dir = temp_dir(&format!("slope_{}", model.name()));
-        let r = inclined_plane::measure(ramp, model, 0.0025, &dir).unwrap();
+        let dir = temp_dir("slope", model, solver);
+        let r = inclined_plane::measure(ramp, model, solver, 0.0025, &dir).unwrap();
         std::fs::remove_dir_all(&dir).ok();
         println!(
-            "{}: {} particles, a = {:.4} vs g sin theta = {:.4} ({:+.2} %), window {:.3}-{:.3} s, bottom height {:.2} r, spread {:.2} r, {} guard crossings",
+            "{}, {}: {} particles, a = {:.4} vs g sin theta = {:.4} ({:+.2} %), window {:.3}-{:.3} s, bottom height {:.2} r, spread {:.2} r, {} guard crossings",
+            solver.name(),
             model.name(),
             r.particles,
             r.acceleration,
@@ -56,16 +65,22 @@ fn reconstructed_slope_acceleration_is_g_sin_theta() {
     }
 }
 
+both_solvers!(
+    slope_acceleration,
+    reconstructed_slope_acceleration_is_g_sin_theta,
+    reconstructed_slope_acceleration_is_g_sin_theta_dfsph,
+);
+
 /// Both wall models hold the settled tank within 1 % of rho0 at every distance from the wall.
-#[test]
-fn hydrostatic_density_profile_is_at_rest_density() {
+fn density_profile(solver: SolverKind) {
     for model in BoundaryMethod::BOTH {
-        let dir = temp_dir(&format!("tank_{}", model.name()));
-        let p = hydrostatic::measure(model, 2.0, &dir).unwrap();
+        let dir = temp_dir("tank", model, solver);
+        let p = hydrostatic::measure(model, solver, 2.0, &dir).unwrap();
         std::fs::remove_dir_all(&dir).ok();
         for &(d, e, n) in p.bins.iter().filter(|b| b.2 > 0) {
             println!(
-                "{} d = {d:.1} r: {:+.3} % ({n} samples)",
+                "{}, {} d = {d:.1} r: {:+.3} % ({n} samples)",
+                solver.name(),
                 model.name(),
                 100.0 * e
             );
@@ -74,6 +89,13 @@ fn hydrostatic_density_profile_is_at_rest_density() {
         assert!(p.bulk.abs() < 0.01, "{} bulk {}", model.name(), p.bulk);
     }
 }
+
+both_solvers!(
+    density_profile,
+    hydrostatic_density_profile_is_at_rest_density,
+    #[ignore = "fails with DFSPH: reconstructed walls +1.419 % at 2.5 r (572 samples over 1.5-2 s; +0.152 % at 0.5 r, +0.035 % at 1.5 r); see docs/validation.md"]
+    hydrostatic_density_profile_is_at_rest_density_dfsph,
+);
 
 /// The mountain of examples/mountain/mountain.obj (4 roof triangles around the apex, base
 /// corners at z = 0), closed by its base rectangle: the roof over its footprint. Water dropped
@@ -160,11 +182,10 @@ fn mountain_segment_test_knows_inside_from_outside() {
 /// (the segment test above, every frame of 10 ms). The reconstructed wall's guard acted
 /// (measured: 863,714 plane pushes, no crossing); the particle walls have no planes, and their
 /// crossing test never had to act (0 crossings: their forces alone kept the water out).
-#[test]
-fn mountain_drop_runs_off_and_splits_symmetrically() {
+fn mountain_drop(solver: SolverKind) {
     for model in BoundaryMethod::BOTH {
-        let dir = temp_dir(&format!("mountain_{}", model.name()));
-        let r = mountain::measure(model, 0.003, 0.9, &dir).unwrap();
+        let dir = temp_dir("mountain", model, solver);
+        let r = mountain::measure(model, solver, 0.003, 0.9, &dir).unwrap();
         let summary: serde_json::Value =
             serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap();
         let frames = summary["frames"].as_u64().unwrap() as usize;
@@ -172,12 +193,14 @@ fn mountain_drop_runs_off_and_splits_symmetrically() {
         let pushes = summary["guard_plane_corrections"].as_u64().unwrap();
         std::fs::remove_dir_all(&dir).ok();
         println!(
-            "{}: {frames} frames, at most {in_mountain} particles inside the mountain; guard {pushes} plane pushes, {} crossings",
+            "{}, {}: {frames} frames, at most {in_mountain} particles inside the mountain; guard {pushes} plane pushes, {} crossings",
+            solver.name(),
             model.name(),
             r.guard_crossings
         );
         println!(
-            "{}: on the slopes at {:?} s: {:?}; left the roof {:.3}, split {:?} (expected {:?}); {} guard crossings",
+            "{}, {}: on the slopes at {:?} s: {:?}; left the roof {:.3}, split {:?} (expected {:?}); {} guard crossings",
+            solver.name(),
             model.name(),
             mountain::TIMES,
             r.on_slopes,
@@ -205,3 +228,10 @@ fn mountain_drop_runs_off_and_splits_symmetrically() {
         }
     }
 }
+
+both_solvers!(
+    mountain_drop,
+    mountain_drop_runs_off_and_splits_symmetrically,
+    #[ignore = "fails with DFSPH: the reconstructed run blows up at t = 0.380 s (step 729): a particle of density 202 kg/m^3 at the roof's rim (-0.180, 0.140, 0.022) m moves at 49 m/s; see docs/validation.md"]
+    mountain_drop_runs_off_and_splits_symmetrically_dfsph,
+);

@@ -12,6 +12,7 @@ use super::{set_boundary, shipped_scene, simulate, table};
 use crate::boundary::BoundaryMethod;
 use crate::render::plot::{LinePlot, Series, PALETTE};
 use crate::scene::Scene;
+use crate::sph::params::SolverKind;
 use crate::sph::resolution::Resolution;
 
 const SCENE: &str = include_str!("../../examples/hydrostatic/scene.toml");
@@ -38,9 +39,16 @@ pub fn scene(model: BoundaryMethod, duration: f64, base: &Path) -> Result<Scene>
     Ok(scene)
 }
 
-/// Settles the shipped tank for `duration` (> `SETTLED_FROM`) and bins its density errors.
-pub fn measure(model: BoundaryMethod, duration: f64, dir: &Path) -> Result<Profile> {
-    let scene = scene(model, duration, dir)?;
+/// Settles the shipped tank for `duration` (> `SETTLED_FROM`) with one wall model and pressure
+/// solver and bins its density errors.
+pub fn measure(
+    model: BoundaryMethod,
+    solver: SolverKind,
+    duration: f64,
+    dir: &Path,
+) -> Result<Profile> {
+    let mut scene = scene(model, duration, dir)?;
+    scene.simulation.solver = solver;
     let res = simulate(&scene, dir)?;
     let rho0 = scene.fluid.density;
     let Resolution { radius: r, h, .. } = Resolution::new(scene.simulation.particle_radius, rho0);
@@ -92,7 +100,12 @@ pub fn measure(model: BoundaryMethod, duration: f64, dir: &Path) -> Result<Profi
 pub fn report(out: &Path) -> Result<String> {
     let mut profiles = Vec::new();
     for model in BoundaryMethod::BOTH {
-        profiles.push(measure(model, 2.0, &out.join(model.name()))?);
+        profiles.push(measure(
+            model,
+            SolverKind::default(),
+            2.0,
+            &out.join(model.name()),
+        )?);
     }
     let mut md = String::new();
     let _ = writeln!(

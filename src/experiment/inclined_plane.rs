@@ -18,6 +18,7 @@ use crate::output::frames::Frame;
 use crate::render::plot::{LinePlot, Series, PALETTE};
 use crate::render::{render_run, FrameSelection, View};
 use crate::scene::Scene;
+use crate::sph::params::SolverKind;
 use crate::sph::resolution::Resolution;
 
 const SCENE: &str = include_str!("../../examples/inclined_plane/scene.toml");
@@ -117,9 +118,16 @@ impl SlopeResult {
     }
 }
 
-/// Runs one ramp with one wall model into `dir` and measures it.
-pub fn measure(ramp: Ramp, model: BoundaryMethod, radius: f64, dir: &Path) -> Result<SlopeResult> {
-    let scene = ramp.scene(model, radius, dir)?;
+/// Runs one ramp with one wall model and pressure solver into `dir` and measures it.
+pub fn measure(
+    ramp: Ramp,
+    model: BoundaryMethod,
+    solver: SolverKind,
+    radius: f64,
+    dir: &Path,
+) -> Result<SlopeResult> {
+    let mut scene = ramp.scene(model, radius, dir)?;
+    scene.simulation.solver = solver;
     let res = simulate(&scene, dir)?;
     let g = DVec3::from_array(scene.simulation.gravity);
     let (s, u, n) = (ramp.downhill(), ramp.across(), ramp.normal());
@@ -233,7 +241,7 @@ fn run_all(out: &Path, radius: f64) -> Result<(Vec<SlopeResult>, Vec<SlopeResult
                     slip: Slip::FreeSlip,
                 };
                 let dir = out.join(format!("theta{theta}_phi{phi}_{}", model.name()));
-                results.push(measure(ramp, model, radius, &dir)?);
+                results.push(measure(ramp, model, SolverKind::default(), radius, &dir)?);
             }
         }
     }
@@ -245,7 +253,7 @@ fn run_all(out: &Path, radius: f64) -> Result<(Vec<SlopeResult>, Vec<SlopeResult
             slip: Slip::NoSlip,
         };
         let dir = out.join(format!("theta20_phi17_no-slip_{}", model.name()));
-        no_slip.push(measure(ramp, model, radius, &dir)?);
+        no_slip.push(measure(ramp, model, SolverKind::default(), radius, &dir)?);
     }
     Ok((results, no_slip))
 }

@@ -16,6 +16,7 @@ use crate::boundary::BoundaryMethod;
 use crate::output::frames::Frame;
 use crate::render::{render_run, stack_images, FrameSelection, View};
 use crate::scene::Scene;
+use crate::sph::params::SolverKind;
 use crate::sph::resolution::Resolution;
 
 const SCENE: &str = include_str!("../../examples/mountain/scene.toml");
@@ -119,15 +120,17 @@ pub fn scene(model: BoundaryMethod, radius: f64, duration: f64, dir: &Path) -> R
     Ok(scene)
 }
 
-/// Runs the mountain with one wall model into `dir` and measures it; `times` may be cut short
-/// by `duration`.
+/// Runs the mountain with one wall model and pressure solver into `dir` and measures it;
+/// `times` may be cut short by `duration`.
 pub fn measure(
     model: BoundaryMethod,
+    solver: SolverKind,
     radius: f64,
     duration: f64,
     dir: &Path,
 ) -> Result<MountainResult> {
-    let scene = scene(model, radius, duration, dir)?;
+    let mut scene = scene(model, radius, duration, dir)?;
+    scene.simulation.solver = solver;
     let res = simulate(&scene, dir)?;
     let frame_at =
         |t: f64| &res.frames[((t * FRAME_RATE).round() as usize).min(res.frames.len() - 1)];
@@ -183,7 +186,13 @@ pub fn report(out: &Path) -> Result<String> {
     let mut results = Vec::new();
     for model in BoundaryMethod::BOTH {
         let dir = out.join(model.name());
-        results.push(measure(model, radius, duration, &dir)?);
+        results.push(measure(
+            model,
+            SolverKind::default(),
+            radius,
+            duration,
+            &dir,
+        )?);
     }
     let mut md = String::new();
     let _ = writeln!(md, "# Mountain (the seed paper's Fig. 8)\n");
