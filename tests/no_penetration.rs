@@ -189,6 +189,11 @@ both_solvers!(
     fast_jet_onto_a_thin_shell_does_not_pass_through_dfsph,
 );
 
+/// The shipped mountain, 0.4 s, for both solvers alike. DFSPH takes 4,073 steps here against
+/// WCSPH's 2,736 (its CFL step follows the fastest particle, and in the reduced mountain lone
+/// particles reach 14-49 m/s: docs/validation.md, both solvers), yet it keeps the full run:
+/// the water leaving the roof and reaching the tank is the part that tests the guard, and the
+/// suite affords the time (this file: 47 s).
 fn mountain_example(solver: SolverKind) {
     let dir = examples_dir().join("mountain");
     let text = std::fs::read_to_string(dir.join("scene.toml")).unwrap();

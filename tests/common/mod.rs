@@ -46,7 +46,7 @@ pub fn simulation(toml: &str, base: &Path) -> Simulation {
 
 /// The same, run with `solver` whatever the text says (its other keys unchanged: DFSPH picks
 /// its own CFL step where `cfl` is auto, and reads `speed_of_sound` only in the artificial
-/// viscosity).
+/// viscosity and a run's blow-up limit).
 pub fn simulation_with(toml: &str, base: &Path, solver: SolverKind) -> Simulation {
     let mut scene = scene(toml, base);
     scene.simulation.solver = solver;
