@@ -44,8 +44,8 @@
 //! (density), both clamped at 0, and updates v_i -= sum_j m (beta_i + beta_j) grad W +
 //! beta_i grad F_i. The sums of beta (times dt for the density solve, which makes both
 //! independent of dt) warm-start the next step, halved and only where the fluid is
-//! compressing (SPlisHSPlasH's rule). The reported
-//! pressure is p_i = rho_i^2 (sum beta) / dt. (A variant with the spiky gradient and the
+//! compressing (SPlisHSPlasH's rule). The reported pressure is p_i = rho_i^2 (sum beta) / dt,
+//! the sum over both solves' beta of the step. (A variant with the spiky gradient and the
 //! (M2)-(M3) moment correction in both operators left a tank at rest with 3x the compression.)
 
 use std::time::Instant;
@@ -188,6 +188,22 @@ impl Dfsph {
             });
     }
 
+    /// p_i = rho_i^2 kappa_i with kappa_i dt the sum of both solves' beta_i this step: each
+    /// solve's correction is the same pressure operator, so together they are the step's
+    /// pressure impulse (the density solve's alone left the tank's walls 4 % short of its
+    /// weight, docs/dfsph.md). Needs both solves' warm starts as they are stored after a step.
+    fn set_pressure(&self, particles: &mut Particles, dt: f32) {
+        let Particles { pressure, rho, .. } = particles;
+        pressure
+            .par_iter_mut()
+            .zip(rho.par_iter())
+            .zip(self.warm_density.par_iter().zip(&self.warm_divergence))
+            .with_min_len(1024)
+            .for_each(|((p, &rho), (&density, &divergence))| {
+                *p = rho * rho * (density / dt + divergence) / dt;
+            });
+    }
+
     fn mean_source(&self) -> f64 {
         let n = self.source.len().max(1);
         self.source.par_iter().map(|&s| s as f64).sum::<f64>() / n as f64
@@ -270,15 +286,6 @@ impl Dfsph {
             self.update_source(particles, ctx, solve, dt);
             error = self.mean_source();
             iterations += 1;
-        }
-        if solve == Solve::Density {
-            // p = rho^2 kappa, kappa = sum beta / dt
-            particles
-                .pressure
-                .par_iter_mut()
-                .zip(particles.rho.par_iter().zip(warm.par_iter()))
-                .with_min_len(1024)
-                .for_each(|(p, (&rho, &w))| *p = rho * rho * w / dt);
         }
         warm.iter_mut().for_each(|w| *w *= stored_scale);
         match solve {
@@ -402,7 +409,9 @@ impl PressureSolver for Dfsph {
                 .for_each(|(v, a)| *v += *a * dt);
             // at the rule's step, not a step cut to land on a frame: the correction of the
             // density error the step starts with would otherwise grow as 1 / dt
-            self.solve(particles, &ctx, Solve::Density, rule)
+            let solved = self.solve(particles, &ctx, Solve::Density, rule);
+            self.set_pressure(particles, rule);
+            solved
         };
         s.timings().forces += t1.elapsed().as_secs_f64();
         s.advance_positions(dt);
