@@ -1,0 +1,113 @@
+//! The viscosity against an exact solution of the Navier-Stokes equations: a Taylor-Green cell
+//! v = A (sin kx cos kz, 0, -cos kx sin kz), k = pi / L, in a closed box of side L with
+//! free-slip walls, decays as exp(-2 nu k^2 t) with nu = mu / rho0 (its pressure balances the
+//! advection exactly, and it meets every wall tangentially without shear stress).
+
+mod common;
+
+use std::f32::consts::PI;
+
+use common::simulation;
+use polywall::world::Simulation;
+
+const L: f32 = 0.64;
+const DEPTH: f32 = 0.08;
+
+/// The cell's shape at `x`, per unit amplitude.
+fn mode(x: glam::Vec3A) -> glam::Vec3A {
+    let k = PI / L;
+    glam::Vec3A::new(
+        (k * x.x).sin() * (k * x.z).cos(),
+        0.0,
+        -(k * x.x).cos() * (k * x.z).sin(),
+    )
+}
+
+/// The cell's amplitude: the least-squares projection of the particles' velocities on the mode.
+fn amplitude(sim: &Simulation) -> f64 {
+    let p = &sim.solver.particles;
+    let (mut num, mut den) = (0.0f64, 0.0f64);
+    for (x, v) in p.pos.iter().zip(&p.vel) {
+        let m = mode(*x);
+        num += v.dot(m) as f64;
+        den += m.length_squared() as f64;
+    }
+    num / den
+}
+
+/// The measured kinematic viscosity of `solver` at dynamic viscosity `mu` (Pa s) and no
+/// artificial viscosity: the box filled at r = 0.01 (32 x 4 x 32 particles), settled at rest
+/// for 0.3 s (the start lattice's density errors at the walls are corrected in its first
+/// steps), given the cell at 0.2 m/s and fitted for the decay rate over 0.25 s. WCSPH runs at
+/// c = 5 m/s (Mach 0.04); DFSPH does not use it.
+fn measured_nu(solver: &str, mu: f32) -> f64 {
+    let toml = format!(
+        r#"
+        [simulation]
+        particle_radius = 0.01
+        gravity = [0.0, 0.0, 0.0]
+        solver = "{solver}"
+        [fluid]
+        viscosity = {mu}
+        artificial_viscosity = 0.0
+        speed_of_sound = 5.0
+        [[fluid_block]]
+        min = [0.0, 0.0, 0.0]
+        max = [{L}, {DEPTH}, {L}]
+        [[wall]]
+        box = {{ min = [0.0, 0.0, 0.0], max = [{L}, {DEPTH}, {L}] }}
+        slip = "free-slip"
+        "#
+    );
+    let mut sim = simulation(&toml, std::path::Path::new("."));
+    while sim.solver.time < 0.3 {
+        sim.step(1.0);
+    }
+    let p = &mut sim.solver.particles;
+    for (x, v) in p.pos.iter().zip(p.vel.iter_mut()) {
+        *v = mode(*x) * 0.2;
+    }
+    let t0 = sim.solver.time;
+    let (mut st, mut stt, mut sy, mut sty, mut n) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
+    while sim.solver.time < t0 + 0.25 {
+        sim.step(1.0);
+        let t = sim.solver.time - t0;
+        let y = amplitude(&sim).ln();
+        st += t;
+        stt += t * t;
+        sy += y;
+        sty += t * y;
+        n += 1.0;
+    }
+    let rate = -(n * sty - st * sy) / (n * stt - st * st);
+    let k = (PI / L) as f64;
+    let nu = rate / (2.0 * k * k);
+    println!(
+        "{solver}, mu = {mu} Pa s: decay rate {rate:.3} /s over {n} steps, nu = {nu:.5} m^2/s (mu / rho0 = {:.5}), amplitude at the end {:.4} m/s",
+        mu / 1000.0,
+        amplitude(&sim)
+    );
+    nu
+}
+
+/// The viscosity a solver adds at mu = 10 Pa s (nu = 0.01 m^2/s, SPlisHSPlasH's coefficient in
+/// the dam break the benchmarks share with it) over its own dissipation at mu = 0 is mu / rho0
+/// within 10 %: the box is 32 particles across, so that the walls' one-sided stencils (which
+/// doubled the decay in a box 16 across) are a small part of the cell.
+fn viscosity_is_mu_over_rho0(solver: &str) {
+    let added = measured_nu(solver, 10.0) - measured_nu(solver, 0.0);
+    assert!(
+        (added / 0.01 - 1.0).abs() < 0.1,
+        "{solver}: the viscosity adds nu = {added} m^2/s, not 0.01"
+    );
+}
+
+#[test]
+fn wcsph_viscosity_decays_a_taylor_green_cell_at_its_rate() {
+    viscosity_is_mu_over_rho0("wcsph");
+}
+
+#[test]
+fn dfsph_viscosity_decays_a_taylor_green_cell_at_its_rate() {
+    viscosity_is_mu_over_rho0("dfsph");
+}
