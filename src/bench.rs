@@ -23,6 +23,9 @@ const FLUID_EDGE: f64 = 1.2;
 /// The peer's WCSPH stiffness k (Pa).
 const STIFFNESS: f64 = 50_000.0;
 const RHO0: f64 = 1000.0;
+/// The peer's viscosity coefficient, a kinematic viscosity nu (m^2/s: its "Standard" viscosity
+/// evaluates nu lap v); polywall's `viscosity` is the dynamic mu = rho0 nu.
+const PEER_NU: f64 = 0.01;
 
 pub struct BenchOptions {
     /// Wanted particle count; the lattice has the nearest n^3.
@@ -125,10 +128,11 @@ pub fn dam_break_scene(
     let e = FLUID_EDGE;
     let time_step = dt.map_or("\"auto\"".to_string(), |dt| format!("{dt:e}"));
     let solver = solver.name();
+    let mu = RHO0 * PEER_NU;
     let cache = pair_cache_mb.map_or(String::new(), |mb| format!("pair_cache_mb = {mb:e}\n"));
     let text = format!(
         "[simulation]\nparticle_radius = {r:e}\ntime_step = {time_step}\nsolver = \"{solver}\"\n\
-         gravity = [0.0, 0.0, -9.81]\n{cache}[fluid]\ndensity = {RHO0:e}\nviscosity = 0.01\nspeed_of_sound = {c:e}\n\
+         gravity = [0.0, 0.0, -9.81]\n{cache}[fluid]\ndensity = {RHO0:e}\nviscosity = {mu:e}\nspeed_of_sound = {c:e}\n\
          [[fluid_block]]\nmin = [{x0:e}, {y0:e}, {z0:e}]\nmax = [{:e}, {:e}, {:e}]\n\
          [[wall]]\nbox = {{ min = [0.0, 0.0, 0.0], max = [4.0, 1.5, 3.0] }}\n",
         x0 + e,
