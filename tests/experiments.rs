@@ -232,6 +232,5 @@ fn mountain_drop(solver: SolverKind) {
 both_solvers!(
     mountain_drop,
     mountain_drop_runs_off_and_splits_symmetrically,
-    #[ignore = "fails with DFSPH: the reconstructed run blows up at t = 0.380 s (step 729): a particle of density 202 kg/m^3 at the roof's rim (-0.180, 0.140, 0.022) m moves at 49 m/s; see docs/validation.md"]
     mountain_drop_runs_off_and_splits_symmetrically_dfsph,
 );

@@ -64,6 +64,15 @@ use crate::sph::particles::Particles;
 /// 1 / alpha below this (a particle without neighbours or walls): no correction.
 const MIN_DENOMINATOR: f32 = 1e-9;
 
+/// Fewer neighbours than this: no divergence correction (SPlisHSPlasH's rule, 20 in 3-D), since
+/// the rate of a few pairs is no divergence and correcting it flings lone splash particles
+/// (docs/dfsph.md). A wall counts as the lattice neighbours its density stands for,
+/// [`LATTICE_NEIGHBOURS`] F_i / rho0, so that a wall layer, whose support the wall completes,
+/// is corrected.
+const MIN_DIVERGENCE_NEIGHBOURS: f32 = 20.0;
+/// Neighbours within h = 4r of a site of the rest lattice (spacing 2r).
+const LATTICE_NEIGHBOURS: f32 = 26.0;
+
 /// Largest warm-start value of the density solve's dt sum beta, times rho0 (SPlisHSPlasH's
 /// 0.00025 in its units), and of the divergence solve's sum beta, times rho0 (its 0.5).
 const WARM_LIMIT_DENSITY: f32 = 2.5e-4;
@@ -165,6 +174,8 @@ impl Dfsph {
         let (vel, rho) = (&particles.vel, &particles.rho);
         let rho0 = ctx.params.rho0;
         let wall = &self.wall;
+        let (divergence, h2) = (solve == Solve::Divergence, ctx.params.h * ctx.params.h);
+        let own = ctx.params.mass * ctx.kernels.poly6.w_r2(0.0);
         self.source.resize(vel.len(), 0.0);
         self.pairs
             .blocks(pair_geometry(&particles.pos, ctx))
@@ -174,13 +185,19 @@ impl Dfsph {
                 for (kk, s) in source.iter_mut().enumerate() {
                     let i = b * BLOCK + kk;
                     let vi = Vec3::from(vel[i]);
-                    let mut rate = 0.0;
+                    let (mut rate, mut neighbours, mut fluid) = (0.0, 0.0, own);
                     for p in block.of(i, scratch) {
                         rate -= p.ws * (vi - Vec3::from(vel[p.j as usize])).dot(p.r);
+                        if divergence {
+                            neighbours += 1.0;
+                            fluid += (h2 - p.r.length_squared()) * p.ws / 6.0; // m W_poly6
+                        }
                     }
+                    let walls = LATTICE_NEIGHBOURS * (rho[i] - fluid) / rho0;
                     let (wall_grad, wall_flux) = wall.get(i);
                     rate += Vec3A::from(wall_grad).dot(vel[i]) - wall_flux;
                     *s = match solve {
+                        Solve::Divergence if neighbours + walls < MIN_DIVERGENCE_NEIGHBOURS => 0.0,
                         Solve::Divergence => rate.max(0.0),
                         Solve::Density => (rho[i] + dt * rate - rho0).max(0.0),
                     };

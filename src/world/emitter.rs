@@ -67,6 +67,13 @@ impl Emitter {
             // nothing to measure: the jet's own speed
             None => self.travelled + self.speed * dt,
         };
+        // after a stall the last layer may be far downstream: the gap is not back-filled (its
+        // layers would land wherever the jet's fluid has gone, a wall's inside included), the
+        // next layer leaves the disk as if issued at this step's start
+        let reach = self.speed * dt;
+        if self.travelled > reach + 2.0 * spacing {
+            self.travelled = reach + spacing;
+        }
         let mut emitted = 0;
         while self.travelled >= spacing {
             // the new layer sits 2r behind the last one
