@@ -217,7 +217,7 @@ fn accelerating_tank_tilts(solver: SolverKind) {
 both_solvers!(
     accelerating_tank_tilts,
     free_surface_of_an_accelerating_tank_tilts_to_atan_a_over_g,
-    #[ignore = "fails with DFSPH: tilt 14.582 deg against atan(a/g) = 14.036 deg (+0.546 deg, bound 0.5), surface 1.09 mm rms off a plane; see docs/validation.md"]
+    #[ignore = "fails with DFSPH: tilt 14.731 deg against atan(a/g) = 14.036 deg (+0.695 deg, bound 0.5), surface 1.23 mm rms off a plane; see docs/validation.md"]
     free_surface_of_an_accelerating_tank_tilts_to_atan_a_over_g_dfsph,
 );
 
@@ -331,6 +331,5 @@ fn slab_carries_a_particle(solver: SolverKind) {
 both_solvers!(
     slab_carries_a_particle,
     slab_faster_than_its_thickness_per_step_carries_a_particle_along,
-    #[ignore = "fails with DFSPH: the guard never acted (0 plane pushes, 0 crossings in 20 steps): the solve's wall term carried the particle in front of the slab, so the run did not test the guard; see docs/validation.md"]
     slab_faster_than_its_thickness_per_step_carries_a_particle_along_dfsph,
 );

@@ -286,7 +286,6 @@ fn curvature_omega2_over_2g(solver: SolverKind) {
 both_solvers!(
     curvature_omega2_over_2g,
     newtons_bucket_surface_has_the_curvature_omega2_over_2g,
-    #[ignore = "fails with DFSPH: curvature 0.952 of omega^2/(2g) over 0.5-1.0 s (the water turns at 0.995 omega, its rotation implies 0.991); see docs/validation.md"]
     newtons_bucket_surface_has_the_curvature_omega2_over_2g_dfsph,
 );
 
@@ -326,6 +325,5 @@ both_solvers!(
     curvature_its_rotation_implies,
     #[ignore = "fails: 0.951 (surface 0.994, implied 1.045; 0.977 at r = 1 mm): WCSPH's unpressured surface layer is thinner where the surface is steep (top particles at 870 kg/m^3 and no pressure near the axis, 984 kg/m^3 and rho0 g x 1.3 mm at 30 mm), so the isobars 4 and 16 mm deep come 0.48 and 0.64 mm closer to the surface from r = 4 to 32 mm; see docs/validation.md"]
     newtons_bucket_surface_has_the_curvature_its_rotation_implies,
-    #[ignore = "fails with DFSPH: 0.960 (surface 0.952, implied 0.991) over 0.5-1.0 s; see docs/validation.md"]
     newtons_bucket_surface_has_the_curvature_its_rotation_implies_dfsph,
 );
