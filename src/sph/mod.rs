@@ -5,6 +5,7 @@
 pub mod eos;
 pub mod kernels;
 pub mod neighbours;
+mod pair_block;
 pub mod pairs;
 pub mod params;
 pub mod particles;
