@@ -55,8 +55,8 @@ use rayon::prelude::*;
 
 use super::wall_terms::WallTerms;
 use super::{PressureSolver, SolveStats, StepContext, StepStages};
-use crate::boundary::{FluidParticle, WallContext};
-use crate::sph::neighbours::{permute, Neighbourhood};
+use crate::boundary::FluidParticle;
+use crate::sph::neighbours::permute;
 use crate::sph::pairs::{auto_budget, PairGeometry, PairList, PairScratch, BLOCK};
 use crate::sph::params::Params;
 use crate::sph::particles::Particles;
@@ -112,12 +112,13 @@ impl Dfsph {
         }
     }
 
-    /// Densities, gradient moments, the pair list and alpha.
+    /// Densities, the pair list and alpha, in one pass over the neighbourhoods.
     fn densities_and_factors(&mut self, particles: &mut Particles, ctx: &StepContext) {
         let n = particles.len();
         let walls = ctx.wall_contexts();
-        sum_densities(particles, ctx, &walls);
-        let pos = &particles.pos;
+        let (k, mass) = (ctx.kernels, ctx.params.mass);
+        let Particles { pos, rho, .. } = particles;
+        let pos = &*pos;
         self.alpha.resize(n, 0.0);
         let budget = ctx
             .params
@@ -127,12 +128,13 @@ impl Dfsph {
         self.pairs
             .find(n, pair_geometry(pos, ctx), budget)
             .zip(self.alpha.par_chunks_mut(BLOCK))
+            .zip(rho.par_chunks_mut(BLOCK))
             .zip(self.wall.blocks_mut(n))
             .enumerate()
             .for_each_init(
                 PairScratch::default,
-                |scratch, (b, ((mut block, alpha), mut wall))| {
-                    for (kk, alpha) in alpha.iter_mut().enumerate() {
+                |scratch, (b, (((mut block, alpha), rho), mut wall))| {
+                    for (kk, (alpha, rho)) in alpha.iter_mut().zip(rho).enumerate() {
                         let i = b * BLOCK + kk;
                         let xi = pos[i];
                         let (mut g_force, mut cross) = (Vec3::ZERO, 0.0);
@@ -140,12 +142,17 @@ impl Dfsph {
                             g_force -= p.ws * p.r;
                             cross += p.ws * p.ws * p.r.length_squared();
                         }
+                        // SPEC eq. 5 with the walls' weights, over the candidates `of` gathered
+                        let mut r = mass * block.candidate_sum(i, scratch, |r2| k.poly6.w_r2(r2));
+                        let mut moment = 0.0; // (M3) is WCSPH's; DFSPH's operators are exact gradients
                         let (mut grad, mut flux) = (Vec3A::ZERO, 0.0);
                         for (wall, wctx) in ctx.walls.iter().zip(&walls) {
+                            wall.model.add_density(i, xi, wctx, &mut r, &mut moment);
                             let (g, f) = wall.model.density_gradient(i, xi, wctx);
                             grad += g;
                             flux += f;
                         }
+                        *rho = r;
                         let grad3 = Vec3::from(grad);
                         let denominator = (g_force + grad3).length_squared() + cross;
                         *alpha = if denominator > MIN_DENOMINATOR {
@@ -430,27 +437,6 @@ fn pair_geometry<'a>(pos: &'a [Vec3A], ctx: &StepContext<'a>) -> PairGeometry<'a
         poly6: ctx.kernels.poly6,
         mass: ctx.params.mass,
     }
-}
-
-/// Densities by summation, fluid and walls (SPEC eq. 5 with the walls' weights).
-fn sum_densities(particles: &mut Particles, ctx: &StepContext, walls: &[WallContext]) {
-    let (k, mass) = (ctx.kernels, ctx.params.mass);
-    let pos = &particles.pos;
-    particles
-        .rho
-        .par_iter_mut()
-        .enumerate()
-        .with_min_len(256)
-        .for_each_init(Neighbourhood::default, |nb, (i, rho)| {
-            let xi = pos[i];
-            nb.gather(ctx.grid, pos, i);
-            let mut r = mass * nb.sum(xi, |r2| k.poly6.w_r2(r2));
-            let mut moment = 0.0; // (M3) is WCSPH's; DFSPH's operators are exact gradients
-            for (wall, wctx) in ctx.walls.iter().zip(walls) {
-                wall.model.add_density(i, xi, wctx, &mut r, &mut moment);
-            }
-            *rho = r;
-        });
 }
 
 /// What one solve iterates with: the factor from the source to beta, the warm start's cap, the

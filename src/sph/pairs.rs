@@ -293,6 +293,21 @@ impl PairFinder<'_> {
         }
         scratch.computed(xi, &g)
     }
+
+    /// Sum of `w(r^2)` over the candidates of particle `i`, itself included
+    /// ([`Neighbourhood::sum`]): after [`Self::of`] of `i` its neighbourhood is gathered, so a
+    /// density sum costs no second gather.
+    #[inline]
+    pub fn candidate_sum(
+        &self,
+        i: usize,
+        scratch: &mut PairScratch,
+        w: impl Fn(f32) -> f32,
+    ) -> f32 {
+        let g = &self.geometry;
+        scratch.nb.gather(g.grid, g.pos, i);
+        scratch.nb.sum(g.pos[i], w)
+    }
 }
 
 impl Drop for PairFinder<'_> {
