@@ -50,14 +50,14 @@
 
 use std::time::Instant;
 
-use glam::{Vec3, Vec3A};
+use glam::{Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
 
 use super::wall_terms::WallTerms;
 use super::{PressureSolver, SolveStats, StepContext, StepStages};
 use crate::boundary::FluidParticle;
 use crate::sph::neighbours::permute;
-use crate::sph::pairs::{auto_budget, PairGeometry, PairList, PairScratch, BLOCK};
+use crate::sph::pairs::{auto_budget, Pair, PairGeometry, PairList, PairScratch, BLOCK};
 use crate::sph::params::Params;
 use crate::sph::particles::Particles;
 
@@ -311,8 +311,13 @@ impl PressureSolver for Dfsph {
     fn compute_accelerations(&mut self, particles: &mut Particles, ctx: &StepContext) {
         let (k, prm) = (ctx.kernels, ctx.params);
         let (mass, mu, g, h) = (prm.mass, prm.mu, prm.gravity, prm.h);
-        // (M10) as in WCSPH, on approaching pairs
         let av = prm.artificial_viscosity * prm.sound_speed * h;
+        // a lane past a particle's last pair: itself at distance h, where the kernels vanish
+        let pad = |i: usize| Pair {
+            j: i as u32,
+            r: Vec3::new(h, 0.0, 0.0),
+            ws: 0.0,
+        };
         let Particles {
             pos, vel, rho, acc, ..
         } = particles;
@@ -326,17 +331,44 @@ impl PressureSolver for Dfsph {
                     let i = b * BLOCK + kk;
                     let (vi, rho_i) = (vel[i], rho[i]);
                     let (mut visc, mut art) = (Vec3A::ZERO, Vec3A::ZERO);
-                    for p in block.of(i, scratch) {
-                        let j = p.j as usize;
-                        let len = p.r.length().max(1e-9);
-                        visc += (vel[j] - vi) * (k.visc.lap(len) / rho[j]);
-                        let r = Vec3A::from(p.r);
-                        let approach = (vi - vel[j]).dot(r);
-                        if av > 0.0 && approach < 0.0 {
-                            let mu_ij = approach / (len * len + 0.01 * h * h);
-                            let pi_ij = -av * mu_ij / (0.5 * (rho_i + rho[j]));
-                            art += r * (pi_ij * k.spiky.magnitude(len) / len);
+                    // the kernels, divisions and roots four pairs at a time (correctly rounded
+                    // in every lane), the sums pair by pair in order: bit for bit the scalar loop
+                    let mut add = |p: &[Pair; 4], count: usize| {
+                        let vj = p.map(|p| vel[p.j as usize]);
+                        let rho_j = Vec4::from_array(p.map(|p| rho[p.j as usize]));
+                        let [rx, ry, rz] = [0, 1, 2].map(|c| Vec4::from_array(p.map(|p| p.r[c])));
+                        let len = (rx * rx + ry * ry + rz * rz).sqrt().max(Vec4::splat(1e-9));
+                        let visc_w = (k.visc.lap_x4(len) / rho_j).to_array();
+                        let art_w = if av > 0.0 {
+                            let [dx, dy, dz] =
+                                [0, 1, 2].map(|c| Vec4::from_array(vj.map(|v| vi[c] - v[c])));
+                            let approach = dx * rx + dy * ry + dz * rz;
+                            let mu_ij = approach / (len * len + Vec4::splat(0.01 * h * h));
+                            let pi_ij = Vec4::splat(-av) * mu_ij
+                                / (Vec4::splat(0.5) * (Vec4::splat(rho_i) + rho_j));
+                            let w = pi_ij * k.spiky.magnitude_x4(len) / len;
+                            // (M10) as in WCSPH, on approaching pairs; a zero term adds nothing
+                            Vec4::select(approach.cmplt(Vec4::ZERO), w, Vec4::ZERO)
+                        } else {
+                            Vec4::ZERO
                         }
+                        .to_array();
+                        for l in 0..count {
+                            visc += (vj[l] - vi) * visc_w[l];
+                            art += Vec3A::from(p[l].r) * art_w[l];
+                        }
+                    };
+                    let pairs = block.pairs_of(i, scratch);
+                    let quads = pairs.chunks_exact(4);
+                    let rest = quads.remainder();
+                    for quad in quads {
+                        add(quad.try_into().expect("four pairs"), 4);
+                    }
+                    if !rest.is_empty() {
+                        add(
+                            &[0, 1, 2, 3].map(|l| rest.get(l).copied().unwrap_or(pad(i))),
+                            rest.len(),
+                        );
                     }
                     let mut ai = visc * (mu * mass / rho_i) + art * mass;
                     let particle = FluidParticle {

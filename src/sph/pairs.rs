@@ -118,15 +118,15 @@ pub struct PairScratch {
 }
 
 /// The pairs of the particle at `xi` and each of `js`, computed into `pairs`.
-fn computed<'s>(pairs: &'s mut Vec<Pair>, js: &[u32], xi: Vec3A, g: &PairGeometry) -> PairIter<'s> {
+fn computed<'s>(pairs: &'s mut Vec<Pair>, js: &[u32], xi: Vec3A, g: &PairGeometry) -> &'s [Pair] {
     pairs.clear();
     pairs.extend(js.iter().map(|&j| g.pair(xi, j)));
-    pairs.iter().copied()
+    pairs
 }
 
 impl PairScratch {
     /// The pairs of the particle at `xi` and each of `self.js`.
-    fn computed(&mut self, xi: Vec3A, g: &PairGeometry) -> PairIter<'_> {
+    fn computed(&mut self, xi: Vec3A, g: &PairGeometry) -> &[Pair] {
         computed(&mut self.pairs, &self.js, xi, g)
     }
 
@@ -291,7 +291,7 @@ impl PairFinder<'_> {
                 self.bit += candidate_count(&scratch.nb);
             }
         }
-        scratch.computed(xi, &g)
+        scratch.computed(xi, &g).iter().copied()
     }
 
     /// Sum of `w(r^2)` over the candidates of particle `i`, itself included
@@ -349,12 +349,18 @@ impl BlockPairs<'_> {
     /// fastest when the block's particles are asked for in increasing order.
     #[inline]
     pub fn of<'s>(&'s self, i: usize, scratch: &'s mut PairScratch) -> PairIter<'s> {
+        self.pairs_of(i, scratch).iter().copied()
+    }
+
+    /// [`Self::of`] as a slice, for a loop that takes the pairs a few lanes at a time.
+    #[inline]
+    pub fn pairs_of<'s>(&'s self, i: usize, scratch: &'s mut PairScratch) -> &'s [Pair] {
         let g = self.geometry;
         let block = self.block;
         let xi = g.pos[i];
         let range = |k: usize| block.start[k] as usize..block.start[k + 1] as usize;
         match block.form {
-            Form::Pairs => return block.pairs[range(i - self.first)].iter().copied(),
+            Form::Pairs => return &block.pairs[range(i - self.first)],
             Form::Indices => {
                 return computed(&mut scratch.pairs, &block.j[range(i - self.first)], xi, &g)
             }
