@@ -244,9 +244,10 @@ pub struct Neighbourhood {
     x: Vec<f32>,
     y: Vec<f32>,
     z: Vec<f32>,
-    /// The result of the last [`Self::within`] call.
+    /// The result of the last [`Self::within`] call, and the slot of its particle.
     hits: Vec<u32>,
     hit_count: usize,
+    hit_own: usize,
 }
 
 impl Neighbourhood {
@@ -343,6 +344,38 @@ impl Neighbourhood {
         let padded = m.div_ceil(4) * 4;
         self.hits[m..padded].fill(own as u32);
         self.hit_count = padded;
+        self.hit_own = own;
+    }
+
+    /// [`Self::sum`] for the particle of the last [`Self::within`] at `p`, from its hits alone
+    /// and bit for bit: `w` must vanish from that call's radius on, so every other candidate
+    /// adds +0.0 to its lane (no change), and the hits and the particle itself are added to
+    /// their lanes in slot order, as `sum` adds them.
+    #[inline]
+    pub fn sum_within(&self, p: Vec3A, w: impl Fn(f32) -> f32) -> f32 {
+        let own = self.hit_own;
+        // the same r^2 as `lane_distances`
+        let term = |s: usize| {
+            let (dx, dy, dz) = (self.x[s] - p.x, self.y[s] - p.y, self.z[s] - p.z);
+            w(dx * dx + dy * dy + dz * dz)
+        };
+        let mut acc = [0.0f32; LANES];
+        let mut own_pending = true;
+        for &s in self.hits() {
+            let s = s as usize;
+            if s == own {
+                break; // the padding: the hits before it increase and exclude the particle
+            }
+            if own_pending && s > own {
+                acc[own % LANES] += term(own);
+                own_pending = false;
+            }
+            acc[s % LANES] += term(s);
+        }
+        if own_pending {
+            acc[own % LANES] += term(own);
+        }
+        acc.iter().sum()
     }
 
     /// The slots found by the last [`Self::within`], padding included.
@@ -458,10 +491,12 @@ pub(crate) mod tests {
     }
 
     /// The gathered neighbourhood finds the same neighbours as an O(n^2) scan (itself
-    /// excluded), and pads with the particle itself to a multiple of 4.
+    /// excluded), and pads with the particle itself to a multiple of 4; a kernel sum over its
+    /// hits is the sum over every candidate, bit for bit.
     #[test]
     fn neighbourhood_finds_all_neighbours_within_h() {
         let h = 0.1;
+        let poly6 = crate::sph::kernels::Poly6::new(h);
         let (grid, sorted) = random_points_in_grid(11, h);
         let mut nb = Neighbourhood::default();
         for (i, &p) in sorted.iter().enumerate() {
@@ -486,6 +521,12 @@ pub(crate) mod tests {
                 let s = s as usize;
                 assert_eq!((nb.x()[s], nb.y()[s], nb.z()[s]), (q.x, q.y, q.z));
             }
+            let w = |r2| poly6.w_r2(r2);
+            assert_eq!(
+                nb.sum_within(p, w).to_bits(),
+                nb.sum(p, w).to_bits(),
+                "particle {i}"
+            );
         }
     }
 

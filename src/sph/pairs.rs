@@ -294,19 +294,18 @@ impl PairFinder<'_> {
         scratch.computed(xi, &g).iter().copied()
     }
 
-    /// Sum of `w(r^2)` over the candidates of particle `i`, itself included
-    /// ([`Neighbourhood::sum`]): after [`Self::of`] of `i` its neighbourhood is gathered, so a
-    /// density sum costs no second gather.
+    /// Sum of `w(r^2)` over the candidates of particle `i`, itself included, bit for bit
+    /// [`Neighbourhood::sum`] (`w` vanishing from h on); right after [`Self::of`] of `i`,
+    /// from the pairs it found ([`Neighbourhood::sum_within`]): no second gather, and a
+    /// sixth of the kernel evaluations.
     #[inline]
-    pub fn candidate_sum(
-        &self,
-        i: usize,
-        scratch: &mut PairScratch,
-        w: impl Fn(f32) -> f32,
-    ) -> f32 {
-        let g = &self.geometry;
-        scratch.nb.gather(g.grid, g.pos, i);
-        scratch.nb.sum(g.pos[i], w)
+    pub fn candidate_sum(&self, i: usize, scratch: &PairScratch, w: impl Fn(f32) -> f32) -> f32 {
+        debug_assert_eq!(
+            self.next,
+            i + 1,
+            "candidate_sum of the particle `of` found last"
+        );
+        scratch.nb.sum_within(self.geometry.pos[i], w)
     }
 }
 
