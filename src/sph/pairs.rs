@@ -352,18 +352,31 @@ impl BlockPairs<'_> {
     }
 
     /// [`Self::of`] as a slice, for a loop that takes the pairs a few lanes at a time.
-    #[inline]
+    #[inline(always)]
     pub fn pairs_of<'s>(&'s self, i: usize, scratch: &'s mut PairScratch) -> &'s [Pair] {
+        let block = self.block;
+        // the common form inline in the passes' loops, the others behind a call
+        if block.form == Form::Pairs {
+            let k = i - self.first;
+            return &block.pairs[block.start[k] as usize..block.start[k + 1] as usize];
+        }
+        self.computed_pairs(i, scratch)
+    }
+
+    /// [`Self::pairs_of`] of a block whose form keeps no whole pairs.
+    #[inline(never)]
+    fn computed_pairs<'s>(&'s self, i: usize, scratch: &'s mut PairScratch) -> &'s [Pair] {
         let g = self.geometry;
         let block = self.block;
         let xi = g.pos[i];
-        let range = |k: usize| block.start[k] as usize..block.start[k + 1] as usize;
         match block.form {
-            Form::Pairs => return &block.pairs[range(i - self.first)],
             Form::Indices => {
-                return computed(&mut scratch.pairs, &block.j[range(i - self.first)], xi, &g)
+                let k = i - self.first;
+                let js = &block.j[block.start[k] as usize..block.start[k + 1] as usize];
+                return computed(&mut scratch.pairs, js, xi, &g);
             }
             Form::Bits => self.read_bits(i, scratch),
+            Form::Pairs => unreachable!("whole pairs are read in `pairs_of`"),
             Form::None => {
                 scratch.js.clear();
                 g.find(i, &mut scratch.nb, &mut scratch.js);
