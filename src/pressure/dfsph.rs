@@ -142,9 +142,10 @@ impl Dfsph {
                             g_force -= p.ws * p.r;
                             cross += p.ws * p.ws * p.r.length_squared();
                         }
-                        // SPEC eq. 5 with the walls' weights, over the candidates `of` gathered
+                        // SPEC eq. 5 with the walls' weights, the fluid's from the pairs `of` found
                         let mut r = mass * block.candidate_sum(i, scratch, |r2| k.poly6.w_r2(r2));
-                        let mut moment = 0.0; // (M3) is WCSPH's; DFSPH's operators are exact gradients
+                        // (M3) is WCSPH's; DFSPH's operators are exact gradients
+                        let mut moment = 0.0;
                         let (mut grad, mut flux) = (Vec3A::ZERO, 0.0);
                         for (wall, wctx) in ctx.walls.iter().zip(&walls) {
                             wall.model.add_density(i, xi, wctx, &mut r, &mut moment);
