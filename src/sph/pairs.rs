@@ -29,6 +29,8 @@ use rayon::prelude::*;
 
 use super::kernels::Poly6;
 use super::neighbours::{NeighbourGrid, Neighbourhood};
+use super::pair_block::CachedBlock;
+pub use super::pair_block::Form;
 
 /// Particles per block (one parallel task each).
 pub const BLOCK: usize = 512;
@@ -87,93 +89,6 @@ impl PairGeometry<'_> {
     }
 }
 
-/// How a block keeps its pairs.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Form {
-    /// Nothing: the pairs are found again with the distance tests.
-    #[default]
-    None,
-    /// Particle k of the block has the pairs `pairs[start[k]..start[k + 1]]`.
-    Pairs,
-    /// Particle k of the block has neighbours `j[start[k]..start[k + 1]]`.
-    Indices,
-    /// One bit per candidate of each particle's cell, one run per particle in order, packed
-    /// into words.
-    Bits,
-}
-
-/// One block's cached pairs.
-#[derive(Default)]
-struct CachedBlock {
-    form: Form,
-    start: Vec<u32>,
-    pairs: Vec<Pair>,
-    j: Vec<u32>,
-    bits: Vec<u64>,
-}
-
-impl CachedBlock {
-    fn bytes(&self) -> usize {
-        (self.start.capacity() + self.j.capacity()) * std::mem::size_of::<u32>()
-            + self.pairs.capacity() * std::mem::size_of::<Pair>()
-            + self.bits.capacity() * std::mem::size_of::<u64>()
-    }
-
-    /// Empties the block for `form`, keeping that form's buffers.
-    fn reset(&mut self, form: Form) {
-        let keep = std::mem::take(self);
-        if form == Form::Pairs || form == Form::Indices {
-            self.start = keep.start;
-            self.start.clear();
-            self.start.push(0);
-        }
-        if form == Form::Pairs {
-            self.pairs = keep.pairs;
-            self.pairs.clear();
-        } else if form == Form::Indices {
-            self.j = keep.j;
-            self.j.clear();
-        } else if form == Form::Bits {
-            self.bits = keep.bits;
-            self.bits.clear();
-        }
-    }
-
-    /// Sets bit `at`, growing the words as needed.
-    fn set(&mut self, at: usize) {
-        let word = at / 64;
-        if word >= self.bits.len() {
-            self.bits.resize(word + 1, 0);
-        }
-        self.bits[word] |= 1 << (at % 64);
-    }
-
-    /// The 64 bits from bit `at` on (zeros past the end).
-    #[inline(always)]
-    fn word_at(&self, at: usize) -> u64 {
-        let (word, shift) = (at / 64, at % 64);
-        let lo = self.bits.get(word).map_or(0, |w| w >> shift);
-        if shift == 0 {
-            return lo;
-        }
-        lo | self.bits.get(word + 1).map_or(0, |w| w << (64 - shift))
-    }
-
-    /// Frees the slack of the pushes' doubling, leaving a little room to grow.
-    fn trim(&mut self) {
-        fn trim<T>(v: &mut Vec<T>) {
-            let len = v.len();
-            if v.capacity() > len + len / 8 {
-                v.shrink_to(len + len / 16);
-            }
-        }
-        trim(&mut self.start);
-        trim(&mut self.pairs);
-        trim(&mut self.j);
-        trim(&mut self.bits);
-    }
-}
-
 /// Neighbours per particle assumed before a step has counted them (h = 4r: about 34 at rest).
 const ASSUMED_NEIGHBOURS: usize = 40;
 
@@ -203,15 +118,15 @@ pub struct PairScratch {
 }
 
 /// The pairs of the particle at `xi` and each of `js`, computed into `pairs`.
-fn computed<'s>(pairs: &'s mut Vec<Pair>, js: &[u32], xi: Vec3A, g: &PairGeometry) -> PairIter<'s> {
+fn computed<'s>(pairs: &'s mut Vec<Pair>, js: &[u32], xi: Vec3A, g: &PairGeometry) -> &'s [Pair] {
     pairs.clear();
     pairs.extend(js.iter().map(|&j| g.pair(xi, j)));
-    pairs.iter().copied()
+    pairs
 }
 
 impl PairScratch {
     /// The pairs of the particle at `xi` and each of `self.js`.
-    fn computed(&mut self, xi: Vec3A, g: &PairGeometry) -> PairIter<'_> {
+    fn computed(&mut self, xi: Vec3A, g: &PairGeometry) -> &[Pair] {
         computed(&mut self.pairs, &self.js, xi, g)
     }
 
@@ -376,7 +291,21 @@ impl PairFinder<'_> {
                 self.bit += candidate_count(&scratch.nb);
             }
         }
-        scratch.computed(xi, &g)
+        scratch.computed(xi, &g).iter().copied()
+    }
+
+    /// Sum of `w(r^2)` over the candidates of particle `i`, itself included, bit for bit
+    /// [`Neighbourhood::sum`] (`w` vanishing from h on); right after [`Self::of`] of `i`,
+    /// from the pairs it found ([`Neighbourhood::sum_within`]): no second gather, and a
+    /// sixth of the kernel evaluations.
+    #[inline]
+    pub fn candidate_sum(&self, i: usize, scratch: &PairScratch, w: impl Fn(f32) -> f32) -> f32 {
+        debug_assert_eq!(
+            self.next,
+            i + 1,
+            "candidate_sum of the particle `of` found last"
+        );
+        scratch.nb.sum_within(self.geometry.pos[i], w)
     }
 }
 
@@ -419,16 +348,35 @@ impl BlockPairs<'_> {
     /// fastest when the block's particles are asked for in increasing order.
     #[inline]
     pub fn of<'s>(&'s self, i: usize, scratch: &'s mut PairScratch) -> PairIter<'s> {
+        self.pairs_of(i, scratch).iter().copied()
+    }
+
+    /// [`Self::of`] as a slice, for a loop that takes the pairs a few lanes at a time.
+    #[inline(always)]
+    pub fn pairs_of<'s>(&'s self, i: usize, scratch: &'s mut PairScratch) -> &'s [Pair] {
+        let block = self.block;
+        // the common form inline in the passes' loops, the others behind a call
+        if block.form == Form::Pairs {
+            let k = i - self.first;
+            return &block.pairs[block.start[k] as usize..block.start[k + 1] as usize];
+        }
+        self.computed_pairs(i, scratch)
+    }
+
+    /// [`Self::pairs_of`] of a block whose form keeps no whole pairs.
+    #[inline(never)]
+    fn computed_pairs<'s>(&'s self, i: usize, scratch: &'s mut PairScratch) -> &'s [Pair] {
         let g = self.geometry;
         let block = self.block;
         let xi = g.pos[i];
-        let range = |k: usize| block.start[k] as usize..block.start[k + 1] as usize;
         match block.form {
-            Form::Pairs => return block.pairs[range(i - self.first)].iter().copied(),
             Form::Indices => {
-                return computed(&mut scratch.pairs, &block.j[range(i - self.first)], xi, &g)
+                let k = i - self.first;
+                let js = &block.j[block.start[k] as usize..block.start[k + 1] as usize];
+                return computed(&mut scratch.pairs, js, xi, &g);
             }
             Form::Bits => self.read_bits(i, scratch),
+            Form::Pairs => unreachable!("whole pairs are read in `pairs_of`"),
             Form::None => {
                 scratch.js.clear();
                 g.find(i, &mut scratch.nb, &mut scratch.js);
