@@ -24,7 +24,8 @@ const FLUID_EDGE: f64 = 1.2;
 const STIFFNESS: f64 = 50_000.0;
 const RHO0: f64 = 1000.0;
 /// The peer's viscosity coefficient, a kinematic viscosity nu (m^2/s: its "Standard" viscosity
-/// evaluates nu lap v); polywall's `viscosity` is the dynamic mu = rho0 nu.
+/// evaluates nu lap v); polywall's `viscosity` is the dynamic mu = rho0 nu. The peer's scenes
+/// have no boundary viscosity, so the tank's walls are free-slip here.
 const PEER_NU: f64 = 0.01;
 
 pub struct BenchOptions {
@@ -134,7 +135,7 @@ pub fn dam_break_scene(
         "[simulation]\nparticle_radius = {r:e}\ntime_step = {time_step}\nsolver = \"{solver}\"\n\
          gravity = [0.0, 0.0, -9.81]\n{cache}[fluid]\ndensity = {RHO0:e}\nviscosity = {mu:e}\nspeed_of_sound = {c:e}\n\
          [[fluid_block]]\nmin = [{x0:e}, {y0:e}, {z0:e}]\nmax = [{:e}, {:e}, {:e}]\n\
-         [[wall]]\nbox = {{ min = [0.0, 0.0, 0.0], max = [4.0, 1.5, 3.0] }}\n",
+         [[wall]]\nbox = {{ min = [0.0, 0.0, 0.0], max = [4.0, 1.5, 3.0] }}\nslip = \"free-slip\"\n",
         x0 + e,
         y0 + e,
         z0 + e

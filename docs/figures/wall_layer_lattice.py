@@ -38,3 +38,26 @@ print(f"lattice sum {lattice_sum:.4f}; wall layer at d = r: fluid {fluid:.4f}, F
       f"total {fluid + f_rho(R):.4f}")
 print(f"d rho_i/dz_i = fluid {grad:+.4f} + wall {-plane_integral(R):+.4f} = {grad - plane_integral(R):+.4f}; "
       f"(M1) balances a uniform pressure if dF/dd = {-2 * grad:.4f}")
+
+# The wall layer's density as one particle moves along the normal, its neighbours fixed on the
+# lattice: with the exact F_rho, and with the lattice-consistent profile (the same lattice
+# continued behind the wall, averaged along it: a midpoint sum of plane integrals); beside it an
+# interior particle moved as far from its site (docs/dfsph.md, "The wall layer's density is flat
+# along the normal").
+others = [(i, j, k) for i, j, k in sites if (i, j, k) != (0, 0, 0)]
+layer_others = [(i, j, k) for i, j, k in others if k >= 0]
+
+
+def f_lattice(d):
+    return S * sum(plane_integral(d + R + k * S) for k in range(4)) / lattice_sum
+
+
+def moved_sum(points, dz):
+    return m * w(0.0) + sum(m * w((i * S) ** 2 + (j * S) ** 2 + (k * S - dz) ** 2) for i, j, k in points)
+
+
+print("d / r | interior moved by r - d | wall layer, exact F_rho | wall layer, lattice profile")
+for dd in [1.2, 1.0, 0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1]:
+    d = dd * R
+    fluid = moved_sum(layer_others, d - R)
+    print(f"{dd:.1f} | {moved_sum(others, d - R):.4f} | {fluid + f_rho(d):.4f} | {fluid + f_lattice(d):.4f}")
