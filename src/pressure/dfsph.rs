@@ -82,6 +82,9 @@ const WARM_LIMIT_DIVERGENCE: f32 = 0.5;
 #[derive(Default)]
 pub struct Dfsph {
     alpha: Vec<f32>,
+    /// Per particle, whether it is short of neighbours ([`MIN_DIVERGENCE_NEIGHBOURS`]): no
+    /// divergence correction this step.
+    sparse: Vec<bool>,
     /// Sum over the walls of grad F_i (world frame) and of grad F_i . v_wall, for the
     /// particles that have any.
     wall: WallTerms,
@@ -125,10 +128,11 @@ impl Dfsph {
     fn densities_and_factors(&mut self, particles: &mut Particles, ctx: &StepContext) {
         let n = particles.len();
         let walls = ctx.wall_contexts();
-        let (k, mass) = (ctx.kernels, ctx.params.mass);
+        let (k, mass, rho0) = (ctx.kernels, ctx.params.mass, ctx.params.rho0);
         let Particles { pos, rho, .. } = particles;
         let pos = &*pos;
         self.alpha.resize(n, 0.0);
+        self.sparse.resize(n, false);
         let budget = ctx
             .params
             .dfsph
@@ -138,21 +142,25 @@ impl Dfsph {
             .find(n, pair_geometry(pos, ctx), budget)
             .zip(self.alpha.par_chunks_mut(BLOCK))
             .zip(rho.par_chunks_mut(BLOCK))
+            .zip(self.sparse.par_chunks_mut(BLOCK))
             .zip(self.wall.blocks_mut(n))
             .enumerate()
             .for_each_init(
                 PairScratch::default,
-                |scratch, (b, (((mut block, alpha), rho), mut wall))| {
-                    for (kk, (alpha, rho)) in alpha.iter_mut().zip(rho).enumerate() {
+                |scratch, (b, ((((mut block, alpha), rho), sparse), mut wall))| {
+                    let particles = alpha.iter_mut().zip(rho).zip(sparse);
+                    for (kk, ((alpha, rho), sparse)) in particles.enumerate() {
                         let i = b * BLOCK + kk;
                         let xi = pos[i];
-                        let (mut g_force, mut cross) = (Vec3::ZERO, 0.0);
+                        let (mut g_force, mut cross, mut neighbours) = (Vec3::ZERO, 0.0, 0.0);
                         for p in block.of(i, scratch) {
                             g_force -= p.ws * p.r;
                             cross += p.ws * p.ws * p.r.length_squared();
+                            neighbours += 1.0;
                         }
                         // SPEC eq. 5 with the walls' weights, the fluid's from the pairs `of` found
-                        let mut r = mass * block.candidate_sum(i, scratch, |r2| k.poly6.w_r2(r2));
+                        let fluid = mass * block.candidate_sum(i, scratch, |r2| k.poly6.w_r2(r2));
+                        let mut r = fluid;
                         // (M3) is WCSPH's; DFSPH's operators are exact gradients
                         let mut moment = 0.0;
                         let (mut grad, mut flux) = (Vec3A::ZERO, 0.0);
@@ -163,6 +171,8 @@ impl Dfsph {
                             flux += f;
                         }
                         *rho = r;
+                        let walls = LATTICE_NEIGHBOURS * (r - fluid) / rho0;
+                        *sparse = neighbours + walls < MIN_DIVERGENCE_NEIGHBOURS;
                         let grad3 = Vec3::from(grad);
                         let denominator = (g_force + grad3).length_squared() + cross;
                         *alpha = if denominator > MIN_DENOMINATOR {
@@ -181,9 +191,7 @@ impl Dfsph {
     fn update_source(&mut self, particles: &Particles, ctx: &StepContext, solve: Solve, dt: f32) {
         let (vel, rho) = (&particles.vel, &particles.rho);
         let rho0 = ctx.params.rho0;
-        let wall = &self.wall;
-        let (divergence, h2) = (solve == Solve::Divergence, ctx.params.h * ctx.params.h);
-        let own = ctx.params.mass * ctx.kernels.poly6.w_r2(0.0);
+        let (wall, sparse) = (&self.wall, &self.sparse);
         self.source.resize(vel.len(), 0.0);
         self.pairs
             .blocks(pair_geometry(&particles.pos, ctx))
@@ -193,19 +201,14 @@ impl Dfsph {
                 for (kk, s) in source.iter_mut().enumerate() {
                     let i = b * BLOCK + kk;
                     let vi = Vec3::from(vel[i]);
-                    let (mut rate, mut neighbours, mut fluid) = (0.0, 0.0, own);
+                    let mut rate = 0.0;
                     for p in block.of(i, scratch) {
                         rate -= p.ws * (vi - Vec3::from(vel[p.j as usize])).dot(p.r);
-                        if divergence {
-                            neighbours += 1.0;
-                            fluid += (h2 - p.r.length_squared()) * p.ws / 6.0; // m W_poly6
-                        }
                     }
-                    let walls = LATTICE_NEIGHBOURS * (rho[i] - fluid) / rho0;
                     let (wall_grad, wall_flux) = wall.get(i);
                     rate += Vec3A::from(wall_grad).dot(vel[i]) - wall_flux;
                     *s = match solve {
-                        Solve::Divergence if neighbours + walls < MIN_DIVERGENCE_NEIGHBOURS => 0.0,
+                        Solve::Divergence if sparse[i] => 0.0,
                         Solve::Divergence => rate.max(0.0),
                         Solve::Density => (rho[i] + dt * rate - rho0).max(0.0),
                     };
@@ -215,8 +218,8 @@ impl Dfsph {
 
     /// p_i = rho_i^2 kappa_i with kappa_i dt the sum of both solves' beta_i this step: each
     /// solve's correction is the same pressure operator, so together they are the step's
-    /// pressure impulse (the density solve's alone left the tank's walls 4 % short of its
-    /// weight, docs/dfsph.md). Needs both solves' warm starts as they are stored after a step.
+    /// pressure impulse (docs/dfsph.md). Needs both solves' warm starts as they are stored
+    /// after a step.
     fn set_pressure(&self, particles: &mut Particles, dt: f32) {
         let Particles { pressure, rho, .. } = particles;
         pressure
@@ -417,7 +420,7 @@ impl PressureSolver for Dfsph {
             + self.beta.capacity()
             + self.warm_density.capacity()
             + self.warm_divergence.capacity();
-        floats * f + self.wall.heap_bytes() + self.pairs.heap_bytes()
+        floats * f + self.sparse.capacity() + self.wall.heap_bytes() + self.pairs.heap_bytes()
     }
 
     fn pair_cache_bytes(&self) -> usize {
