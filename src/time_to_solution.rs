@@ -13,6 +13,7 @@ use anyhow::{ensure, Result};
 use serde::Serialize;
 
 use crate::bench::{cpu_seconds, dam_break_scene, load_average};
+use crate::run::check_physical;
 use crate::scene::Auto;
 use crate::sph::params::SolverKind;
 use crate::sph::timings::PhaseTimes;
@@ -92,6 +93,8 @@ pub fn run_time_to_solution(opts: &TimeToSolutionOptions) -> Result<TimeToSoluti
         particle_steps += sim.solver.particles.len() as u64;
         sim.step((opts.duration - sim.solver.time) as f32);
         if sim.solver.time >= next_sample - 1e-9 {
+            // a blown-up run would crawl on at CFL steps of its fastest particle
+            check_physical(&sim)?;
             let (mean, max) = compression(&sim);
             sum_mean += mean;
             max_error = max_error.max(max);

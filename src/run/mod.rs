@@ -248,7 +248,7 @@ const MAX_SPEED_OVER_SOUND_SPEED: f32 = 2.0;
 const MAX_DENSITY_OVER_REST: f32 = 2.0;
 
 /// A blown-up simulation stops with a clear message (time, what, where), not garbage frames.
-fn check_physical(sim: &Simulation) -> Result<()> {
+pub(crate) fn check_physical(sim: &Simulation) -> Result<()> {
     let (p, prm) = (&sim.solver.particles, &sim.solver.params);
     let v_max = MAX_SPEED_OVER_SOUND_SPEED * prm.sound_speed;
     let rho_max = MAX_DENSITY_OVER_REST * prm.rho0;
