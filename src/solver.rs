@@ -294,18 +294,18 @@ impl StepStages for Solver {
                 });
         });
     }
-    /// Stage `integration` for a solver that updated the velocities itself: x += v dt, then
-    /// the guard.
-    fn advance_positions(&mut self, dt: f32) {
+    /// Stage `integration` for a solver that updated the velocities itself: x += v dt + shift,
+    /// then the guard.
+    fn advance_positions(&mut self, dt: f32, shift: &[Vec3A]) {
         self.move_and_guard(dt, |part| {
             part.pos
                 .par_iter_mut()
                 .zip(part.vel.par_iter())
-                .zip(part.acc.par_iter_mut())
+                .zip(part.acc.par_iter_mut().zip(shift))
                 .with_min_len(1024)
-                .for_each(|((x, v), a)| {
+                .for_each(|((x, v), (a, s))| {
                     *a = *x; // the start position, for the guard
-                    *x += *v * dt;
+                    *x += *v * dt + *s;
                 });
         });
     }

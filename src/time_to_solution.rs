@@ -54,6 +54,8 @@ pub struct TimeToSolutionReport {
     pub max_density_error: f64,
     /// Guard corrections (plane pushes and crossings) per particle-step.
     pub guard_per_particle_step: f64,
+    /// DFSPH's close pairs separated per particle-step.
+    pub close_pairs_per_particle_step: f64,
     /// Seconds per step in each solver phase.
     pub seconds_per_step_by_phase: PhaseTimes,
     pub load_average: String,
@@ -122,6 +124,7 @@ pub fn run_time_to_solution(opts: &TimeToSolutionOptions) -> Result<TimeToSoluti
         max_density_error: max_error.max(0.0),
         guard_per_particle_step: (guard.plane + guard.crossing) as f64
             / particle_steps.max(1) as f64,
+        close_pairs_per_particle_step: stats.close_pairs as f64 / particle_steps.max(1) as f64,
         seconds_per_step_by_phase: sim.solver.timings.per_step(steps.max(1) as usize),
         load_average: load_average(),
     })
@@ -143,10 +146,11 @@ impl TimeToSolutionReport {
             self.mean_divergence_iterations
         );
         println!(
-            "mean compression {:.4} %, max density error {:.2} %, guard {:.2e} per particle-step; load {}",
+            "mean compression {:.4} %, max density error {:.2} %, guard {:.2e} and close pairs {:.2e} per particle-step; load {}",
             100.0 * self.mean_compression,
             100.0 * self.max_density_error,
             self.guard_per_particle_step,
+            self.close_pairs_per_particle_step,
             self.load_average
         );
     }

@@ -182,13 +182,12 @@ fn tank_is_hydrostatic(boundary: &str) {
 }
 
 #[test]
-#[ignore = "fails: the walls' pressure carries 0.610 M g, the guard the rest (926 plane pushes per step, 36 % of particle-steps); mean compression 0.31 %; see docs/dfsph.md"]
+#[ignore = "fails: the walls' pressure carries 0.592 M g, the guard the rest (913 plane pushes per step); mean compression 0.38 %; see docs/dfsph.md"]
 fn dfsph_tank_with_reconstructed_walls_is_held_and_at_rest() {
     tank_is_held_and_at_rest("reconstructed");
 }
 
 #[test]
-#[ignore = "fails: p(0) = 0.936 rho0 g H, dp/dz = -10,001 Pa/m (-9,810), through a wall layer the guard holds; see docs/dfsph.md"]
 fn dfsph_tank_with_reconstructed_walls_is_hydrostatic() {
     tank_is_hydrostatic("reconstructed");
 }
@@ -200,7 +199,7 @@ fn dfsph_tank_with_boundary_particles_is_held_and_at_rest() {
 }
 
 #[test]
-#[ignore = "not a stable measure here: p(0) read 0.857 and now reads 1.017 rho0 g H (inside 5 %) after a rounding-level change to which few particles get a divergence correction, while the bulk gradient stays 22-37 % shallow (-7,676 Pa/m against -9,810) and the walls carry 0.994 M g; see docs/dfsph.md"]
+#[ignore = "not a stable measure here: p(0) reads 1.194 rho0 g H with the bulk gradient 6 % shallow (-9,244 Pa/m against -9,810) while the walls carry 0.996 M g; it read 0.857 and 1.017 after earlier changes that touched few particles; see docs/dfsph.md"]
 fn dfsph_tank_with_boundary_particles_is_hydrostatic() {
     tank_is_hydrostatic("particles");
 }

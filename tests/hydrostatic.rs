@@ -143,7 +143,7 @@ both_solvers!(
     |s| assert_feature_density(s, Feature::Edge),
     /// Particles within h of two walls (a vertical edge, or where a side meets the floor).
     hydrostatic_tank_has_rest_density_at_edges,
-    #[ignore = "fails with DFSPH: +0.924 % of rho0 over 3.0-3.5 s; see docs/validation.md"]
+    #[ignore = "fails with DFSPH: +0.958 % of rho0 over 3.0-3.5 s (+0.924 % before the close pairs were separated); see docs/validation.md"]
     hydrostatic_tank_has_rest_density_at_edges_dfsph,
 );
 
@@ -152,7 +152,7 @@ both_solvers!(
     /// Particles within h of two sides and the floor (the four floor corners).
     #[ignore = "measured +0.510 % of rho0 (320 samples over 3.0-3.5 s; +0.481 % off the voxel grid), bulk +0.254 %: the exact wall (M15) lifted it from -1.448 %; the floor corners lie deeper than the mean particle, and the wall layer is held by the guard (the weight test)"]
     hydrostatic_tank_has_rest_density_at_corners,
-    #[ignore = "fails with DFSPH: +1.273 % of rho0 over 3.0-3.5 s; see docs/validation.md"]
+    #[ignore = "fails with DFSPH: +1.802 % of rho0 over 3.0-3.5 s (+1.273 % before the close pairs were separated); see docs/validation.md"]
     hydrostatic_tank_has_rest_density_at_corners_dfsph,
 );
 
@@ -182,7 +182,6 @@ fn assert_no_collapsed_pairs(solver: SolverKind) {
 both_solvers!(
     assert_no_collapsed_pairs,
     hydrostatic_tank_has_no_collapsed_pairs,
-    #[ignore = "fails with DFSPH: 1,702 pairs closer than r at 3 s, the nearest 0 m apart: its solves use the poly6 gradient, which fades as r -> 0; see docs/validation.md"]
     hydrostatic_tank_has_no_collapsed_pairs_dfsph,
 );
 
@@ -374,7 +373,6 @@ both_solvers!(
     |s| assert_bottom_pressure(settled_window(s)),
     #[ignore = "measured 1.061 rho0 g H over 3.0-3.5 s (1.041 with the blended wall, which passed): the bulk fit extrapolates an 8.3 % too steep gradient (the ignored gradient test) through a wall layer the guard holds up (the ignored weight test: the walls carry 0.53 M g)"]
     hydrostatic_tank_has_hydrostatic_bottom_pressure,
-    #[ignore = "fails with DFSPH: 0.886 rho0 g H over 3.0-3.5 s (bulk fit), through a wall layer the guard holds; see docs/validation.md"]
     hydrostatic_tank_has_hydrostatic_bottom_pressure_dfsph,
 );
 
@@ -383,7 +381,6 @@ both_solvers!(
     /// The same with the tank's walls through voxel centres.
     #[ignore = "measured 1.061 rho0 g H over 3.0-3.5 s (1.049 with the blended wall, which passed): as on the voxel grid"]
     hydrostatic_tank_off_the_voxel_grid_has_hydrostatic_bottom_pressure,
-    #[ignore = "fails with DFSPH: 0.908 rho0 g H over 3.0-3.5 s (bulk fit), through a wall layer the guard holds; see docs/validation.md"]
     hydrostatic_tank_off_the_voxel_grid_has_hydrostatic_bottom_pressure_dfsph,
 );
 
@@ -402,7 +399,6 @@ both_solvers!(
     |s| assert_gradient(settled_window(s)),
     #[ignore = "measured dp/dz = 1.083 of -rho0 g (-10,625 Pa/m against -9,810) over 3.0-3.5 s: the settled WCSPH column is 8.3 % too steep in its bulk (1.065 with the blended wall)"]
     hydrostatic_tank_has_pressure_gradient_rho0_g,
-    #[ignore = "fails with DFSPH: dp/dz = 0.935 of -rho0 g (-9,175 Pa/m) over 3.0-3.5 s; 0.957 when a rounding error cut the divergence correction of particles with exactly 20 neighbours, so the figure moves by 2 % with a few particles' correction; see docs/validation.md"]
     hydrostatic_tank_has_pressure_gradient_rho0_g_dfsph,
 );
 
@@ -430,7 +426,7 @@ both_solvers!(
     |s| assert_floor_carries_weight(settled_window(s)),
     #[ignore = "measured 0.532 M g over 3.0-3.5 s, the guard 0.468 M g (752 plane pushes per step; 0.451 with the blended wall): the energy-consistent wall term does not balance a uniform pressure, so the guard holds the wall layer at the gap (docs/validation.md)"]
     hydrostatic_tank_floor_carries_the_weight,
-    #[ignore = "fails with DFSPH: 0.621 M g over 3.0-3.5 s, the guard the rest; see docs/validation.md"]
+    #[ignore = "fails with DFSPH: 0.591 M g over 3.0-3.5 s, the guard the rest; see docs/validation.md"]
     hydrostatic_tank_floor_carries_the_weight_dfsph,
 );
 
@@ -439,7 +435,7 @@ both_solvers!(
     /// The same with the tank's walls through voxel centres.
     #[ignore = "measured 0.533 M g over 3.0-3.5 s, the guard 0.467 M g (750 plane pushes per step; 0.522 with the blended wall): as on the voxel grid, the guard holds the wall layer at the gap"]
     hydrostatic_tank_off_the_voxel_grid_floor_carries_the_weight,
-    #[ignore = "fails with DFSPH: 0.637 M g over 3.0-3.5 s, the guard the rest; see docs/validation.md"]
+    #[ignore = "fails with DFSPH: 0.595 M g over 3.0-3.5 s, the guard the rest; see docs/validation.md"]
     hydrostatic_tank_off_the_voxel_grid_floor_carries_the_weight_dfsph,
 );
 
@@ -452,7 +448,7 @@ fn assert_at_rest(w: &Window) {
 both_solvers!(
     |s| assert_at_rest(settled_window(s)),
     hydrostatic_tank_comes_to_rest,
-    #[ignore = "fails with DFSPH: largest rms speed 0.0304 sqrt(g H) over 3.0-3.5 s (bound 0.01); see docs/validation.md"]
+    #[ignore = "fails with DFSPH: largest rms speed 0.0213 sqrt(g H) over 3.0-3.5 s (bound 0.01); see docs/validation.md"]
     hydrostatic_tank_comes_to_rest_dfsph,
 );
 
@@ -461,7 +457,7 @@ both_solvers!(
     /// The same tank shifted by half a voxel, so that its walls pass through voxel centres: no
     /// alignment of mesh and voxel grid is special for a user's scene.
     hydrostatic_tank_off_the_voxel_grid_comes_to_rest,
-    #[ignore = "fails with DFSPH: largest rms speed 0.0305 sqrt(g H) over 3.0-3.5 s (bound 0.01); see docs/validation.md"]
+    #[ignore = "fails with DFSPH: largest rms speed 0.0216 sqrt(g H) over 3.0-3.5 s (bound 0.01); see docs/validation.md"]
     hydrostatic_tank_off_the_voxel_grid_comes_to_rest_dfsph,
 );
 
@@ -501,7 +497,7 @@ both_solvers!(
     shipped_tank_comes_to_rest,
     #[ignore = "measured 0.0955 sqrt(g H) largest rms speed over 3.0-3.5 s (0.1045 with the blended wall): at the default artificial viscosity 0.02 the shipped tank still sloshes, 10x the bound"]
     shipped_hydrostatic_tank_comes_to_rest_at_default_settings,
-    #[ignore = "fails with DFSPH: largest rms speed 0.0492 sqrt(g H) over 3.0-3.5 s (bound 0.01); see docs/validation.md"]
+    #[ignore = "fails with DFSPH: largest rms speed 0.0931 sqrt(g H) over 3.0-3.5 s (bound 0.01; 0.0492 before the close pairs were separated); see docs/validation.md"]
     shipped_hydrostatic_tank_comes_to_rest_at_default_settings_dfsph,
 );
 

@@ -303,7 +303,7 @@ both_solvers!(
     water_under_the_surface_turns_at_the_buckets_rate,
     #[ignore = "fails: the water within h of the surface turns at 1.052 omega (1.047-1.062 in samples over 0.5-2 s; 1.067 at r = 1 mm): SPEC eq. 7's viscosity, mu sum m (v_j - v_i) / rho_j lap W, is not a central force, and where the neighbourhood is cut by the sloped surface a rigid rotation gets a forward push of 0.7-1.6 m/s^2, growing with the slope (0 in the bulk); see docs/validation.md"]
     newtons_bucket_water_under_the_surface_turns_at_the_buckets_rate,
-    #[ignore = "fails with DFSPH: the water within h of the surface turns at 1.035 omega over 0.5-1.0 s (the same viscosity as WCSPH's); see docs/validation.md"]
+    #[ignore = "fails with DFSPH: the water within h of the surface turns at 1.041 omega over 0.5-1.0 s (the same viscosity as WCSPH's); see docs/validation.md"]
     newtons_bucket_water_under_the_surface_turns_at_the_buckets_rate_dfsph,
 );
 

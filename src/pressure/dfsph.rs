@@ -13,7 +13,11 @@
 //!    v* = v + dt a;
 //! 6. the constant-density solve, warm-started: velocities are corrected until the mean
 //!    predicted compression rho* - rho0 (where positive) is below `max_density_error` rho0;
-//! 7. x += dt v and the guard (a fallback: the solves keep particles off the walls).
+//! 7. pairs that would end the step closer than 1.25 r are put back to that distance and
+//!    lose their approach velocity ([`super::close_pairs`]: the poly6 gradient of both solves
+//!    fades as r -> 0 and holds no pair apart);
+//! 8. x += dt v (+ the pairs' shift) and the guard (a fallback: the solves keep particles off
+//!    the walls).
 //!
 //! **Operators.** The constraint is the density sum itself, so both solves use its exact
 //! gradient: the poly6 gradient between particles and the walls' grad F_i (the blended (M6)
@@ -53,6 +57,7 @@ use std::time::Instant;
 use glam::{Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
 
+use super::close_pairs::{separate_close_pairs, MIN_PAIR_DISTANCE};
 use super::wall_terms::WallTerms;
 use super::{PressureSolver, SolveStats, StepContext, StepStages};
 use crate::boundary::FluidParticle;
@@ -99,6 +104,8 @@ pub struct Dfsph {
     warm_divergence: Vec<f32>,
     /// The step's neighbour pairs (cached within `pair_cache_mb`).
     pairs: PairList,
+    /// The displacement that separates each particle's close pairs this step.
+    shift: Vec<Vec3A>,
     /// The last step's rule value (before any cut to land on a frame).
     previous_dt: f32,
     stats: SolveStats,
@@ -420,7 +427,11 @@ impl PressureSolver for Dfsph {
             + self.beta.capacity()
             + self.warm_density.capacity()
             + self.warm_divergence.capacity();
-        floats * f + self.sparse.capacity() + self.wall.heap_bytes() + self.pairs.heap_bytes()
+        floats * f
+            + self.shift.capacity() * std::mem::size_of::<Vec3A>()
+            + self.sparse.capacity()
+            + self.wall.heap_bytes()
+            + self.pairs.heap_bytes()
     }
 
     fn pair_cache_bytes(&self) -> usize {
@@ -467,14 +478,39 @@ impl PressureSolver for Dfsph {
                 .zip(particles.acc.par_iter())
                 .with_min_len(1024)
                 .for_each(|(v, a)| *v += *a * dt);
+            // the accelerations are spent: `acc` takes the close pairs' velocity change; the
+            // density solve sees their shift as a velocity, so it corrects the compression the
+            // shift makes within the step, and the shift leaves no velocity behind
+            self.shift.resize(n, Vec3A::ZERO);
+            let Particles { pos, vel, acc, .. } = &mut *particles;
+            self.stats.close_pairs += separate_close_pairs(
+                &self.pairs,
+                pair_geometry(pos, &ctx),
+                vel,
+                dt,
+                MIN_PAIR_DISTANCE * ctx.params.radius,
+                (&mut self.shift, acc),
+            );
+            let add_shift = |vel: &mut [Vec3A], shift: &[Vec3A], sign: f32| {
+                vel.par_iter_mut()
+                    .zip(shift.par_iter())
+                    .with_min_len(1024)
+                    .for_each(|(v, s)| *v += *s * (sign / rule));
+            };
+            vel.par_iter_mut()
+                .zip(acc.par_iter())
+                .with_min_len(1024)
+                .for_each(|(v, dv)| *v += *dv);
+            add_shift(vel, &self.shift, 1.0);
             // at the rule's step, not a step cut to land on a frame: the correction of the
             // density error the step starts with would otherwise grow as 1 / dt
             let solved = self.solve(particles, &ctx, Solve::Density, rule);
             self.set_pressure(particles, rule);
+            add_shift(&mut particles.vel, &self.shift, -1.0);
             solved
         };
         s.timings().forces += t1.elapsed().as_secs_f64();
-        s.advance_positions(dt);
+        s.advance_positions(dt, &self.shift);
         self.previous_dt = rule;
         let st = &mut self.stats;
         st.steps += 1;

@@ -12,11 +12,14 @@
 //! `src/solver.rs`: neighbour search, wall query, densities, accelerations, time step,
 //! integration and guard.
 
+mod close_pairs;
 pub mod dfsph;
 mod wall_terms;
 pub mod wcsph;
 
 use std::time::Instant;
+
+use glam::Vec3A;
 
 use crate::boundary::{Wall, WallContext};
 use crate::motion::WallPose;
@@ -40,6 +43,8 @@ pub struct SolveStats {
     pub sum_final_density_error: f64,
     /// The largest of those.
     pub max_final_density_error: f64,
+    /// Close pairs separated ([`close_pairs`]), summed over the steps.
+    pub close_pairs: u64,
 }
 
 /// What a pressure solver reads besides the particles: the constants, the kernels, the
@@ -88,8 +93,9 @@ pub trait StepStages {
     fn cfl_time_step(&self, previous_dt: f32) -> f32;
     /// Symplectic Euler, then the guard.
     fn integrate(&mut self, dt: f32);
-    /// Positions from the (already corrected) velocities, then the guard.
-    fn advance_positions(&mut self, dt: f32);
+    /// Positions from the (already corrected) velocities, each moved by its `shift` besides,
+    /// then the guard.
+    fn advance_positions(&mut self, dt: f32, shift: &[Vec3A]);
     fn timings(&mut self) -> &mut PhaseTimes;
 }
 

@@ -47,6 +47,8 @@ pub struct Summary {
     /// (absent for WCSPH).
     pub mean_density_iterations: Option<f64>,
     pub mean_divergence_iterations: Option<f64>,
+    /// DFSPH: close pairs separated per particle-step (docs/dfsph.md, "Close pairs").
+    pub close_pairs_per_particle_step: Option<f64>,
     pub speed_of_sound: f64,
     /// Particle radius r and rest density rho0, so that `polywall surface` can rebuild the
     /// run's surfaces without its scene.
@@ -133,6 +135,8 @@ impl Summary {
             pressure_solver: solver.pressure_solver_name().to_string(),
             mean_density_iterations: solve.map(|s| per_step(s.density_iterations)),
             mean_divergence_iterations: solve.map(|s| per_step(s.divergence_iterations)),
+            close_pairs_per_particle_step: solve
+                .map(|s| s.close_pairs as f64 / particle_steps.max(1) as f64),
             speed_of_sound: solver.params.sound_speed as f64,
             particle_radius: sim.resolution.radius,
             rest_density: solver.params.rho0 as f64,
