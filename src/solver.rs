@@ -22,7 +22,7 @@ use rayon::prelude::*;
 use crate::boundary::guard::{guard, GuardHits};
 use crate::boundary::{FluidParticle, Wall};
 use crate::motion::WallPose;
-use crate::pressure::{PressureSolver, SolveStats, StepContext, StepStages};
+use crate::pressure::{CarriedState, PressureSolver, SolveStats, StepContext, StepStages};
 use crate::sph::kernels::Kernels;
 use crate::sph::neighbours::{permute, permute_bits, NeighbourGrid};
 use crate::sph::params::Params;
@@ -148,6 +148,19 @@ impl Solver {
     /// Iterations and final errors of an iterative pressure solver (`None` for WCSPH).
     pub fn solve_stats(&self) -> Option<SolveStats> {
         self.solver_ref().solve_stats()
+    }
+
+    /// What the pressure solver carries between steps, for a checkpoint.
+    pub fn carried_state(&self) -> Option<CarriedState> {
+        self.solver_ref().carried_state()
+    }
+
+    /// Restores what [`Self::carried_state`] gave, with the particles it was taken with.
+    pub fn restore_carried_state(&mut self, state: CarriedState) {
+        self.pressure_solver
+            .as_deref_mut()
+            .expect("not inside a step")
+            .restore_carried_state(state);
     }
 
     fn solver_ref(&self) -> &dyn PressureSolver {

@@ -111,10 +111,11 @@ fn physics(summary: &Value) -> Value {
     s
 }
 
-#[test]
-fn a_killed_run_resumes_to_the_same_frames() {
-    let dir = temp("resume");
-    let scene = scene_in(&dir, SCENE);
+/// Kills a run of `text` after its checkpoint at frame 5, resumes it, and compares every frame
+/// and the summary with a run never stopped.
+fn killed_run_resumes_to_the_same_frames(name: &str, text: &str) {
+    let dir = temp(name);
+    let scene = scene_in(&dir, text);
     let (full, cut) = (dir.join("full"), dir.join("cut"));
     assert!(run(&scene, &full, &[]).status.success());
     let mut child = spawn(&scene, &cut);
@@ -156,6 +157,19 @@ fn a_killed_run_resumes_to_the_same_frames() {
     assert_eq!(physics(&a), physics(&b));
     assert_eq!(json(&cut.join("run.json"))["status"], "complete");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_killed_run_resumes_to_the_same_frames() {
+    killed_run_resumes_to_the_same_frames("resume", SCENE);
+}
+
+/// DFSPH carries its warm starts and last step between steps: the checkpoint keeps them.
+#[test]
+fn a_killed_dfsph_run_resumes_to_the_same_frames() {
+    let text = SCENE.replace("[simulation]\n", "[simulation]\nsolver = \"dfsph\"\n");
+    assert!(text.contains("dfsph"));
+    killed_run_resumes_to_the_same_frames("resume-dfsph", &text);
 }
 
 #[test]

@@ -59,7 +59,7 @@ use rayon::prelude::*;
 
 use super::close_pairs::{separate_close_pairs, MIN_PAIR_DISTANCE};
 use super::wall_terms::WallTerms;
-use super::{PressureSolver, SolveStats, StepContext, StepStages};
+use super::{CarriedState, PressureSolver, SolveStats, StepContext, StepStages};
 use crate::boundary::FluidParticle;
 use crate::sph::neighbours::permute;
 use crate::sph::pairs::{auto_budget, Pair, PairGeometry, PairList, PairScratch, BLOCK};
@@ -523,6 +523,22 @@ impl PressureSolver for Dfsph {
 
     fn solve_stats(&self) -> Option<SolveStats> {
         Some(self.stats)
+    }
+
+    fn carried_state(&self) -> Option<CarriedState> {
+        Some(CarriedState {
+            previous_dt: self.previous_dt,
+            stats: self.stats,
+            arrays: vec![self.warm_density.clone(), self.warm_divergence.clone()],
+        })
+    }
+
+    fn restore_carried_state(&mut self, state: CarriedState) {
+        self.previous_dt = state.previous_dt;
+        self.stats = state.stats;
+        if let Ok([density, divergence]) = <[Vec<f32>; 2]>::try_from(state.arrays) {
+            (self.warm_density, self.warm_divergence) = (density, divergence);
+        }
     }
 }
 

@@ -20,6 +20,7 @@ pub mod wcsph;
 use std::time::Instant;
 
 use glam::Vec3A;
+use serde::{Deserialize, Serialize};
 
 use crate::boundary::{Wall, WallContext};
 use crate::motion::WallPose;
@@ -30,7 +31,7 @@ use crate::sph::particles::Particles;
 use crate::sph::timings::PhaseTimes;
 
 /// What an iterative solver did over a run (none for WCSPH).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SolveStats {
     /// Steps solved.
     pub steps: u64,
@@ -44,7 +45,20 @@ pub struct SolveStats {
     /// The largest of those.
     pub max_final_density_error: f64,
     /// Close pairs separated ([`close_pairs`]), summed over the steps.
+    #[serde(default)]
     pub close_pairs: u64,
+}
+
+/// What a solver carries from one step to the next besides the particles (DFSPH: its warm
+/// starts and last step), so that a run resumed from a checkpoint goes on as if never stopped.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CarriedState {
+    pub previous_dt: f32,
+    pub stats: SolveStats,
+    /// Per-particle arrays in the particles' current order; a checkpoint writes them apart from
+    /// its JSON header.
+    #[serde(skip)]
+    pub arrays: Vec<Vec<f32>>,
 }
 
 /// What a pressure solver reads besides the particles: the constants, the kernels, the
@@ -117,6 +131,14 @@ pub trait PressureSolver: Send + Sync {
     fn pair_cache_bytes(&self) -> usize {
         0
     }
+
+    /// What the solver carries between steps (`None`: nothing, as WCSPH).
+    fn carried_state(&self) -> Option<CarriedState> {
+        None
+    }
+
+    /// Takes back what [`Self::carried_state`] gave, for the particles as they were then.
+    fn restore_carried_state(&mut self, _state: CarriedState) {}
 
     /// One step of at most `max_dt` seconds through the solver's stages (the
     /// [`StepStages`]); returns the step taken. The default is the explicit

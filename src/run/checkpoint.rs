@@ -4,8 +4,11 @@
 //!
 //! Layout: the line `polywall checkpoint 1`, the JSON header's length (u64 LE), the JSON header
 //! ([`CheckpointHeader`]), then the particle arrays in their current order: n (u64 LE), then
-//! positions and velocities (3 f32 each), densities, pressures (f32) and ids (u32), all LE.
-//! Everything else a step needs is recomputed from these and the scene.
+//! positions and velocities (3 f32 each), densities, pressures (f32) and ids (u32), then the
+//! pressure solver's `solver_arrays` per-particle arrays ([`CarriedState`], n f32 each), all
+//! LE. Everything else a step needs is recomputed from these and the scene.
+//! (A checkpoint written before the solver's arrays were kept has none: its DFSPH run resumes
+//! with cold warm starts.)
 
 use std::io::{Read, Write};
 use std::path::Path;
@@ -19,6 +22,7 @@ use crate::boundary::guard::GuardHits;
 use crate::output::atomic::write_atomically;
 use crate::output::series::SeriesEntries;
 use crate::output::walls::FrameTransforms;
+use crate::pressure::CarriedState;
 use crate::sph::particles::Particles;
 use crate::sph::timings::PhaseTimes;
 use crate::world::emitter::EmitterState;
@@ -43,6 +47,12 @@ pub struct CheckpointHeader {
     pub stats: FrameStats,
     pub wall_frames: Vec<FrameTransforms>,
     pub series: SeriesEntries,
+    /// What the pressure solver carries between steps (its arrays follow the particles').
+    #[serde(default)]
+    pub solver_state: Option<CarriedState>,
+    /// How many per-particle arrays of the solver follow the particles'.
+    #[serde(default)]
+    pub solver_arrays: usize,
 }
 
 /// Writes `sim`'s state with `header` to `path`, atomically.
@@ -65,6 +75,10 @@ pub fn write_checkpoint(path: &Path, sim: &Simulation, header: &CheckpointHeader
         for &id in &p.id {
             w.write_all(&id.to_le_bytes())?;
         }
+        let arrays = header.solver_state.iter().flat_map(|s| &s.arrays);
+        for &x in arrays.flatten() {
+            w.write_all(&x.to_le_bytes())?;
+        }
         Ok(())
     })
 }
@@ -85,30 +99,33 @@ pub fn read_checkpoint(path: &Path) -> Result<(CheckpointHeader, Particles)> {
     let json = cursor
         .take(json_len)
         .ok_or_else(|| bad("truncated header"))?;
-    let header: CheckpointHeader =
+    let mut header: CheckpointHeader =
         serde_json::from_slice(json).map_err(|e| bad(&format!("header: {e}")))?;
     let n = cursor.u64().ok_or_else(|| bad("truncated"))? as usize;
+    let k = header.solver_arrays;
     ensure!(
-        cursor.remaining() == n * 36,
+        header.solver_state.is_some() || k == 0,
+        bad("solver arrays without a solver state")
+    );
+    ensure!(
+        n.checked_mul(36 + 4 * k) == Some(cursor.remaining()),
         bad(&format!(
             "{} bytes of particle data for {n} particles",
             cursor.remaining()
         ))
     );
-    let mut floats = |count: usize| -> Vec<f32> {
-        (0..count)
-            .map(|_| f32::from_le_bytes(cursor.array().expect("length checked")))
-            .collect()
-    };
     let vectors =
         |f: Vec<f32>| -> Vec<Vec3A> { f.chunks_exact(3).map(Vec3A::from_slice).collect() };
-    let pos = vectors(floats(3 * n));
-    let vel = vectors(floats(3 * n));
-    let rho = floats(n);
-    let pressure = floats(n);
-    let id = (0..n)
-        .map(|_| u32::from_le_bytes(cursor.array().expect("length checked")))
-        .collect();
+    let pos = vectors(cursor.words(3 * n, f32::from_le_bytes));
+    let vel = vectors(cursor.words(3 * n, f32::from_le_bytes));
+    let rho = cursor.words(n, f32::from_le_bytes);
+    let pressure = cursor.words(n, f32::from_le_bytes);
+    let id = cursor.words(n, u32::from_le_bytes);
+    if let Some(state) = header.solver_state.as_mut() {
+        state.arrays = (0..k)
+            .map(|_| cursor.words(n, f32::from_le_bytes))
+            .collect();
+    }
     let particles = Particles {
         next_id: header.next_id,
         acc: vec![Vec3A::ZERO; n],
@@ -143,6 +160,13 @@ impl<'a> Cursor<'a> {
 
     fn u64(&mut self) -> Option<u64> {
         self.array().map(u64::from_le_bytes)
+    }
+
+    /// `count` 4-byte words read by `from`, where the length was checked.
+    fn words<T>(&mut self, count: usize, from: fn([u8; 4]) -> T) -> Vec<T> {
+        (0..count)
+            .map(|_| from(self.array().expect("length checked")))
+            .collect()
     }
 
     fn remaining(&self) -> usize {

@@ -135,6 +135,7 @@ impl FrameOutput {
 
     fn checkpoint(&mut self, sim: &Simulation, frame: usize, progress: &RunProgress) -> Result<()> {
         let solver = &sim.solver;
+        let solver_state = solver.carried_state();
         let header = CheckpointHeader {
             frame,
             time: solver.time,
@@ -148,6 +149,8 @@ impl FrameOutput {
             stats: self.stats.clone(),
             wall_frames: self.walls_json.frames.clone(),
             series: self.series.entries(),
+            solver_arrays: solver_state.as_ref().map_or(0, |s| s.arrays.len()),
+            solver_state,
         };
         write_checkpoint(&self.out_dir.join("checkpoint.bin"), sim, &header)?;
         self.record.checkpoint_frame = Some(frame);
@@ -167,8 +170,16 @@ impl FrameOutput {
             "{}: written for another scene (emitters or walls differ)",
             path.display()
         );
+        ensure!(
+            cp.solver_state.is_none() || sim.solver.carried_state().is_some(),
+            "{}: written for another scene (its pressure solver carried state, this one's none)",
+            path.display()
+        );
         let solver = &mut sim.solver;
         solver.particles = particles;
+        if let Some(state) = cp.solver_state {
+            solver.restore_carried_state(state);
+        }
         solver.time = cp.time;
         solver.steps = cp.steps;
         solver.guard_hits = cp.guard_hits;
