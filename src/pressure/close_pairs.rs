@@ -3,11 +3,10 @@
 //! back to that distance, each particle moving half the way, and loses its approach velocity,
 //! shared equally so that momentum is kept (the change only removes kinetic energy).
 //!
-//! Why: both DFSPH solves use the poly6 gradient, the exact gradient of the density sum, and
-//! it fades as r -> 0 (it peaks at 0.45 h = 1.8 r), so nothing in the solves holds two close
-//! particles apart. A fluid at rest then pairs up (1,702 pairs closer than r in the 0.32 m
-//! tank), and in the 157k dam break a pair 0.01 r apart set off an oscillation of the Jacobi
-//! iterations that flung it to 39 m/s.
+//! Why: the constant-density constraint is one scalar per particle, which a paired arrangement
+//! meets as well as a lattice, and both DFSPH solves use the poly6 gradient, which fades as
+//! r -> 0 (it peaks at 0.45 h = 1.8 r): nothing in the solves holds two close particles apart,
+//! and a coincident pair, which its neighbours count twice, makes the Jacobi step oscillate.
 
 use glam::Vec3A;
 use rayon::prelude::*;

@@ -10,7 +10,8 @@ pub struct Particles {
     pub pos: Vec<Vec3A>,
     pub vel: Vec<Vec3A>,
     /// The accelerations of the step, from the pressure solver's until the velocities are
-    /// updated; after the integration, the positions the step started from (the guard's).
+    /// updated (DFSPH: then its close pairs' velocity change); after the integration, the
+    /// positions the step started from (the guard's).
     pub acc: Vec<Vec3A>,
     pub rho: Vec<f32>,
     pub pressure: Vec<f32>,
