@@ -108,7 +108,9 @@ pub fn read_checkpoint(path: &Path) -> Result<(CheckpointHeader, Particles)> {
         bad("solver arrays without a solver state")
     );
     ensure!(
-        n.checked_mul(36 + 4 * k) == Some(cursor.remaining()),
+        // checked: a corrupt header must not overflow the expected length
+        (k.checked_mul(4).and_then(|b| b.checked_add(36))).and_then(|b| n.checked_mul(b))
+            == Some(cursor.remaining()),
         bad(&format!(
             "{} bytes of particle data for {n} particles",
             cursor.remaining()
