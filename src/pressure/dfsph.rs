@@ -491,22 +491,23 @@ impl PressureSolver for Dfsph {
                 MIN_PAIR_DISTANCE * ctx.params.radius,
                 (&mut self.shift, acc),
             );
-            let add_shift = |vel: &mut [Vec3A], shift: &[Vec3A], sign: f32| {
-                vel.par_iter_mut()
-                    .zip(shift.par_iter())
-                    .with_min_len(1024)
-                    .for_each(|(v, s)| *v += *s * (sign / rule));
-            };
             vel.par_iter_mut()
-                .zip(acc.par_iter())
+                .zip(acc.par_iter().zip(&self.shift))
                 .with_min_len(1024)
-                .for_each(|(v, dv)| *v += *dv);
-            add_shift(vel, &self.shift, 1.0);
+                .for_each(|(v, (dv, s))| {
+                    *v += *dv;
+                    *v += *s * (1.0 / rule);
+                });
             // at the rule's step, not a step cut to land on a frame: the correction of the
             // density error the step starts with would otherwise grow as 1 / dt
             let solved = self.solve(particles, &ctx, Solve::Density, rule);
             self.set_pressure(particles, rule);
-            add_shift(&mut particles.vel, &self.shift, -1.0);
+            particles
+                .vel
+                .par_iter_mut()
+                .zip(self.shift.par_iter())
+                .with_min_len(1024)
+                .for_each(|(v, s)| *v += *s * (-1.0 / rule));
             solved
         };
         s.timings().forces += t1.elapsed().as_secs_f64();
