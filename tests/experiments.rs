@@ -93,7 +93,6 @@ fn density_profile(solver: SolverKind) {
 both_solvers!(
     density_profile,
     hydrostatic_density_profile_is_at_rest_density,
-    #[ignore = "fails with DFSPH: reconstructed walls +2.307 % at 2.5 r over 1.5-2 s (+1.514 % before the close pairs were separated); see docs/validation.md"]
     hydrostatic_density_profile_is_at_rest_density_dfsph,
 );
 

@@ -162,12 +162,15 @@ fn sample_plane(
         (w.d, w.normal, w.fills)
     };
     let (h, rho0) = (params.h, params.rho0);
-    let weights = match (exact, params.wall_density) {
+    let mut weights = match (exact, params.wall_density) {
         (Some(exact), _) => Some(exact_weights(exact, patch, boundary, p, h, rho0)),
         (None, WallDensity::Nearest) => None,
         (None, _) => boundary.smooth_weights(p, h, rho0),
     }
     .unwrap_or_else(|| WallWeights::of_plane(d, normal, h, rho0)); // SPEC eq. 8-10
+    if params.wall_contact && d < params.radius + boundary.voxel_size() as f32 {
+        add_contact_weight(&mut weights, boundary, p, params);
+    }
     PlaneSample {
         d,
         normal,
@@ -176,6 +179,33 @@ fn sample_plane(
         wall_velocity: Vec3A::ZERO,
     }
 }
+
+/// (M18), DFSPH's wall contact weight: closer than the lattice's wall distance r to the mesh
+/// (distance `dist`, unit `away` from its nearest point to `p`), a particle's density gains
+/// C = [`CONTACT_STIFFNESS`] rho0 (1 - dist / r)^2 and its gradient, so that a wall layer
+/// pressed toward the wall gains density and the density solve holds it (the exact (M15)
+/// weight alone stays flat along the normal, docs/dfsph.md). Zero at r, where a lattice laid
+/// against the wall sits, so a start lattice reads what it read without it. A voxel finer than
+/// r cuts the reach to the voxel ([`DiscreteBoundary::surface_near`] looks within one).
+fn add_contact_weight(
+    weights: &mut WallWeights,
+    boundary: &DiscreteBoundary,
+    p: Vec3A,
+    params: &Params,
+) {
+    let reach = params.radius.min(boundary.voxel_size() as f32);
+    let Some((dist, away)) = boundary.surface_near(p, reach) else {
+        return;
+    };
+    let u = 1.0 - dist / reach;
+    let c = CONTACT_STIFFNESS * params.rho0;
+    weights.density += c * u * u;
+    weights.density_grad -= away * (2.0 * c * u / reach);
+}
+
+/// C's value at the wall, in rho0: stiff enough that the tank's guard rests, soft enough that
+/// a piston's start does not fling the water (docs/dfsph.md, "The wall contact weight").
+const CONTACT_STIFFNESS: f32 = 0.4;
 
 impl BoundaryModel for PolygonWall {
     fn sample(

@@ -61,6 +61,16 @@ impl SolverKind {
             SolverKind::Dfsph => 0.2,
         }
     }
+
+    /// The default guard gap, in r: WCSPH's wall layer sits at r, half a lattice spacing, as
+    /// in the lattice itself; DFSPH's wall contact weight ((M18)) holds its layer near r, and
+    /// its guard at r / 2 stays a fallback.
+    pub fn default_wall_gap(self) -> f64 {
+        match self {
+            SolverKind::Wcsph => 1.0,
+            SolverKind::Dfsph => 0.5,
+        }
+    }
 }
 
 /// DFSPH's stopping rules, step cap and pair cache (`[simulation]` keys of the same names;
@@ -121,6 +131,9 @@ pub struct Params {
     pub artificial_viscosity: f32,
     pub pressure_terms: PressureTerms,
     pub wall_density: WallDensity,
+    /// A reconstructed wall adds its contact weight to the density (docs/method.md (M18)); set
+    /// for DFSPH, whose density constraint needs it to hold the wall layer.
+    pub wall_contact: bool,
     /// DFSPH's stopping rules and step cap (unused by WCSPH).
     pub dfsph: DfsphParams,
 }
@@ -142,6 +155,7 @@ pub(crate) fn test_params(h: f32) -> Params {
         artificial_viscosity: 0.02,
         pressure_terms: PressureTerms::Consistent,
         wall_density: WallDensity::Exact,
+        wall_contact: false,
         dfsph: DfsphParams::default(),
     }
 }

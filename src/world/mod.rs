@@ -61,8 +61,7 @@ impl Simulation {
         check_sizes(scene, &res, sim.duration, &placed, &fluid_meshes)?;
         let walls = walls::build_walls(scene, placed, &res)?;
         let wall_gap = match sim.wall_gap {
-            // r: particle centres half a spacing from the wall, as in the lattice itself
-            Auto::Auto => res.radius,
+            Auto::Auto => sim.solver.default_wall_gap() * res.radius,
             Auto::Value(g) => g,
         };
         let mut fluid = StartFluid::new(&walls, wall_gap as f32, scene.fluid.density as f32);
@@ -212,6 +211,7 @@ fn make_params(scene: &Scene, res: &Resolution, sound_speed: f64, wall_gap: f64)
         artificial_viscosity: scene.fluid.artificial_viscosity as f32,
         pressure_terms: scene.fluid.pressure_terms,
         wall_density: sim.wall_density,
+        wall_contact: sim.solver == SolverKind::Dfsph,
         dfsph: DfsphParams {
             max_density_error: sim.max_density_error as f32,
             max_divergence_error: sim.max_divergence_error as f32,
