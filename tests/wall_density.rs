@@ -803,11 +803,11 @@ fn touching_and_flush_solids() {
     }
 }
 
-/// (M18), DFSPH's wall contact weight, against its definition: closer than r to the mesh, the
-/// weight with the contact minus the weight without is 0.4 rho0 (1 - dist / r)^2, `dist` the
-/// distance to the nearest triangle (computed here from the mesh), and nothing at r and beyond;
-/// its gradient is the central difference of that weight. At a room's floor, along its
-/// concave edge and in its corner, where the nearest point is on a face, an edge, a vertex.
+/// (M18), DFSPH's wall contact weight, against its definition: closer than r to the mesh it is
+/// 0.4 rho0 (1 - dist / r)^2, `dist` the distance to the nearest triangle (computed here from
+/// the mesh), and nothing at r and beyond; the density weight is the same with or without it,
+/// and the gradient is the central difference of density plus contact. At a room's floor,
+/// along its concave edge and in its corner.
 #[test]
 fn the_contact_weight_is_its_definition_near_faces_edges_and_corners() {
     let room = TriMesh::from_box(DVec3::ZERO, DVec3::ONE * 0.6);
@@ -819,10 +819,16 @@ fn the_contact_weight_is_its_definition_near_faces_edges_and_corners() {
     };
     let weight = |p: DVec3, prm: &Params| {
         let w = &walls[0];
-        density_weights(&w.boundary, Some(&w.exact), &w.patch, p.as_vec3a(), prm)
-            .map_or((0.0, DVec3::ZERO), |x| {
-                (x.density as f64, x.density_grad.as_dvec3())
-            })
+        density_weights(&w.boundary, Some(&w.exact), &w.patch, p.as_vec3a(), prm).map_or(
+            (0.0, 0.0, DVec3::ZERO),
+            |x| {
+                (
+                    x.density as f64,
+                    x.contact as f64,
+                    x.density_grad.as_dvec3(),
+                )
+            },
+        )
     };
     let dist = |p: DVec3| {
         triangles(&room)
@@ -838,8 +844,9 @@ fn the_contact_weight_is_its_definition_near_faces_edges_and_corners() {
     ] {
         for k in 1..=12 {
             let p = base + DVec3::new(0.3, 0.5, 0.8).normalize() * (k as f64 * 0.12 * r);
-            let (on, grad) = weight(p, &with);
-            let (off, _) = weight(p, &params(WallDensity::Exact));
+            let (density, contact, grad) = weight(p, &with);
+            let (without, none, _) = weight(p, &params(WallDensity::Exact));
+            assert_eq!((density, none), (without, 0.0));
             let d = dist(p);
             let expected = if d < r {
                 0.4 * RHO0 * (1.0 - d / r).powi(2)
@@ -847,16 +854,19 @@ fn the_contact_weight_is_its_definition_near_faces_edges_and_corners() {
                 0.0
             };
             assert!(
-                (on - off - expected).abs() < 1e-3 * RHO0 * 0.4,
-                "at {p} (distance {:.3} r): contact {} against {expected}",
-                d / r,
-                on - off
+                (contact - expected).abs() < 1e-3 * RHO0 * 0.4,
+                "at {p} (distance {:.3} r): contact {contact} against {expected}",
+                d / r
             );
+            let total = |q: DVec3| {
+                let (density, contact, _) = weight(q, &with);
+                density + contact
+            };
             let e = 1e-3 * r;
-            let fd =
-                DVec3::from_array([DVec3::X, DVec3::Y, DVec3::Z].map(|u| {
-                    (weight(p + u * e, &with).0 - weight(p - u * e, &with).0) / (2.0 * e)
-                }));
+            let fd = DVec3::from_array(
+                [DVec3::X, DVec3::Y, DVec3::Z]
+                    .map(|u| (total(p + u * e) - total(p - u * e)) / (2.0 * e)),
+            );
             let scale = fd.length().max(RHO0 / H);
             assert!(
                 (grad - fd).length() < 0.02 * scale,

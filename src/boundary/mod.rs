@@ -112,6 +112,13 @@ pub trait BoundaryModel: Send + Sync {
     /// a static wall). WCSPH does not call it.
     fn density_gradient(&self, i: usize, x: Vec3A, ctx: &WallContext) -> (Vec3A, f32);
 
+    /// For DFSPH: what the wall's contact weight (docs/method.md (M18)) adds to particle `i`'s
+    /// density constraint; the reported density leaves it out, and its gradient is part of
+    /// [`BoundaryModel::density_gradient`]'s. 0 for a wall without one.
+    fn contact_density(&self, _i: usize) -> f32 {
+        0.0
+    }
+
     /// Adds the wall's pressure and friction accelerations of particle `i` to `a`.
     fn add_acceleration(&self, i: usize, fluid: &FluidParticle, ctx: &WallContext, a: &mut Vec3A);
 

@@ -43,6 +43,7 @@ const NO_PLANE: PlaneSample = PlaneSample {
         density: 0.0,
         density_grad: Vec3A::ZERO,
         moment: 0.0,
+        contact: 0.0,
     },
     wall_velocity: Vec3A::ZERO,
 };
@@ -125,6 +126,7 @@ fn exact_weights(
                 density: rho0 * solid.fraction as f32,
                 density_grad: solid.gradient.as_vec3a() * rho0,
                 moment,
+                contact: 0.0,
             }
         }
     }
@@ -181,12 +183,13 @@ fn sample_plane(
 }
 
 /// (M18), DFSPH's wall contact weight: closer than the lattice's wall distance r to the mesh
-/// (distance `dist`, unit `away` from its nearest point to `p`), a particle's density gains
-/// C = [`CONTACT_STIFFNESS`] rho0 (1 - dist / r)^2 and its gradient, so that a wall layer
-/// pressed toward the wall gains density and the density solve holds it (the exact (M15)
-/// weight alone stays flat along the normal, docs/dfsph.md). Zero at r, where a lattice laid
-/// against the wall sits, so a start lattice reads what it read without it. A voxel finer than
-/// r cuts the reach to the voxel ([`DiscreteBoundary::surface_near`] looks within one).
+/// (distance `dist`, unit `away` from its nearest point to `p`), a particle's density
+/// constraint gains C = [`CONTACT_STIFFNESS`] rho0 (1 - dist / r)^2 and its gradient, so that
+/// a wall layer pressed toward the wall gains density and the density solve holds it (the
+/// exact (M15) weight alone stays flat along the normal, docs/dfsph.md); the reported density
+/// leaves C out. Zero at r, where a lattice laid against the wall sits, so a start lattice
+/// reads what it read without it. A voxel finer than r cuts the reach to the voxel
+/// ([`DiscreteBoundary::surface_near`] looks within one).
 fn add_contact_weight(
     weights: &mut WallWeights,
     boundary: &DiscreteBoundary,
@@ -199,7 +202,7 @@ fn add_contact_weight(
     };
     let u = 1.0 - dist / reach;
     let c = CONTACT_STIFFNESS * params.rho0;
-    weights.density += c * u * u;
+    weights.contact = c * u * u;
     weights.density_grad -= away * (2.0 * c * u / reach);
 }
 
@@ -274,7 +277,11 @@ impl BoundaryModel for PolygonWall {
         *moment += w.moment;
     }
 
-    /// The density weight's gradient (the blended (M6) or the one plane's), and the wall's
+    fn contact_density(&self, i: usize) -> f32 {
+        self.plane(i).weights.contact
+    }
+
+    /// The density weight's gradient (the blended (M6) or the one plane's, with (M18)'s), and the wall's
     /// velocity at the F_v centroid ((M7)) for a moving wall.
     fn density_gradient(&self, i: usize, _x: Vec3A, _ctx: &WallContext) -> (Vec3A, f32) {
         let plane = self.plane(i);

@@ -58,7 +58,7 @@ use glam::{Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
 
 use super::close_pairs::{separate_close_pairs, MIN_PAIR_DISTANCE};
-use super::wall_terms::WallTerms;
+use super::wall_terms::{Terms, WallTerms};
 use super::{CarriedState, PressureSolver, SolveStats, StepContext, StepStages};
 use crate::boundary::FluidParticle;
 use crate::sph::neighbours::permute;
@@ -170,12 +170,13 @@ impl Dfsph {
                         let mut r = fluid;
                         // (M3) is WCSPH's; DFSPH's operators are exact gradients
                         let mut moment = 0.0;
-                        let (mut grad, mut flux) = (Vec3A::ZERO, 0.0);
+                        let (mut grad, mut flux, mut contact) = (Vec3A::ZERO, 0.0, 0.0);
                         for (wall, wctx) in ctx.walls.iter().zip(&walls) {
                             wall.model.add_density(i, xi, wctx, &mut r, &mut moment);
                             let (g, f) = wall.model.density_gradient(i, xi, wctx);
                             grad += g;
                             flux += f;
+                            contact += wall.model.contact_density(i);
                         }
                         *rho = r;
                         let walls = LATTICE_NEIGHBOURS * (r - fluid) / rho0;
@@ -187,7 +188,14 @@ impl Dfsph {
                         } else {
                             0.0
                         };
-                        wall.set(kk, grad3, flux);
+                        wall.set(
+                            kk,
+                            Terms {
+                                grad: grad3,
+                                flux,
+                                contact,
+                            },
+                        );
                     }
                 },
             );
@@ -212,12 +220,13 @@ impl Dfsph {
                     for p in block.of(i, scratch) {
                         rate -= p.ws * (vi - Vec3::from(vel[p.j as usize])).dot(p.r);
                     }
-                    let (wall_grad, wall_flux) = wall.get(i);
-                    rate += Vec3A::from(wall_grad).dot(vel[i]) - wall_flux;
+                    let terms = wall.get(i);
+                    rate += Vec3A::from(terms.grad).dot(vel[i]) - terms.flux;
                     *s = match solve {
                         Solve::Divergence if sparse[i] => 0.0,
                         Solve::Divergence => rate.max(0.0),
-                        Solve::Density => (rho[i] + dt * rate - rho0).max(0.0),
+                        // (M18): the constraint's density is the reported one plus C_i
+                        Solve::Density => (rho[i] + terms.contact + dt * rate - rho0).max(0.0),
                     };
                 }
             });
@@ -259,7 +268,7 @@ impl Dfsph {
                     for p in block.of(i, scratch) {
                         dv += (p.ws * (bi + beta[p.j as usize])) * p.r;
                     }
-                    *v += Vec3A::from(dv) - Vec3A::from(wall.get(i).0) * bi;
+                    *v += Vec3A::from(dv) - Vec3A::from(wall.get(i).grad) * bi;
                 }
             });
     }

@@ -18,6 +18,9 @@ pub struct WallWeights {
     pub density_grad: Vec3A,
     /// The wall's share of the isotropic gradient moment.
     pub moment: f32,
+    /// DFSPH's contact weight (docs/method.md (M18)): its density constraint adds it, the
+    /// reported density leaves it out; its gradient is part of `density_grad`.
+    pub contact: f32,
 }
 
 impl WallWeights {
@@ -28,6 +31,7 @@ impl WallWeights {
             density: weights::density(alpha, rho0),
             density_grad: n * (weights::density_slope(alpha, rho0) / h),
             moment: weights::gradient_moment(alpha),
+            contact: 0.0,
         }
     }
 }
