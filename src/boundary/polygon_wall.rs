@@ -187,8 +187,8 @@ fn sample_plane(
 /// constraint gains C = [`CONTACT_STIFFNESS`] rho0 (1 - dist / r)^2 and its gradient, so that
 /// a wall layer pressed toward the wall gains density and the density solve holds it (the
 /// exact (M15) weight alone stays flat along the normal, docs/dfsph.md); the reported density
-/// leaves C out. Zero at r, where a lattice laid against the wall sits, so a start lattice
-/// reads what it read without it. A voxel finer than r cuts the reach to the voxel
+/// leaves C out. Zero at r, where a lattice laid against the wall sits, so a start lattice is
+/// constrained as it was without it. A voxel finer than r cuts the reach to the voxel
 /// ([`DiscreteBoundary::surface_near`] looks within one).
 fn add_contact_weight(
     weights: &mut WallWeights,
@@ -206,8 +206,9 @@ fn add_contact_weight(
     weights.density_grad -= away * (2.0 * c * u / reach);
 }
 
-/// C's value at the wall, in rho0: stiff enough that the tank's guard rests, soft enough that
-/// a piston's start does not fling the water (docs/dfsph.md, "The wall contact weight").
+/// C's value at the wall, in rho0: stiff enough that a tank's wall layer stays off the guard's
+/// gap, soft enough that a piston's start does not fling the water (docs/dfsph.md, "The wall
+/// contact weight").
 const CONTACT_STIFFNESS: f32 = 0.4;
 
 impl BoundaryModel for PolygonWall {
@@ -281,8 +282,8 @@ impl BoundaryModel for PolygonWall {
         self.plane(i).weights.contact
     }
 
-    /// The density weight's gradient (the blended (M6) or the one plane's, with (M18)'s), and the wall's
-    /// velocity at the F_v centroid ((M7)) for a moving wall.
+    /// The density weight's gradient (the blended (M6) or the one plane's, with (M18)'s), and
+    /// the wall's velocity at the F_v centroid ((M7)) for a moving wall.
     fn density_gradient(&self, i: usize, _x: Vec3A, _ctx: &WallContext) -> (Vec3A, f32) {
         let plane = self.plane(i);
         let grad = plane.weights.density_grad;
