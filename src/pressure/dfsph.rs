@@ -11,17 +11,20 @@
 //!    in WCSPH, the walls' friction (each boundary model's terms at zero pressure), gravity;
 //! 5. the CFL step dt = cfl 2r / max |v + a dt_prev| ([`crate::sph::time_step::cfl_time_step`]),
 //!    v* = v + dt a;
-//! 6. the constant-density solve, warm-started: velocities are corrected until the mean
-//!    predicted compression rho* - rho0 (where positive) is below `max_density_error` rho0;
-//! 7. pairs that would end the step closer than 1.25 r are put back to that distance and
+//! 6. pairs that would end the step closer than 1.25 r are put back to that distance and
 //!    lose their approach velocity ([`super::close_pairs`]: the poly6 gradient of both solves
-//!    fades as r -> 0 and holds no pair apart);
+//!    fades as r -> 0 and holds no pair apart); the solve below sees the shift as a velocity;
+//! 7. the constant-density solve, warm-started: velocities are corrected until the mean
+//!    predicted compression rho* + C - rho0 (where positive) is below `max_density_error`
+//!    rho0, C the reconstructed walls' contact weight (docs/method.md (M18)), which holds the
+//!    wall layer and which the reported density leaves out;
 //! 8. x += dt v (+ the pairs' shift) and the guard (a fallback: the solves keep particles off
 //!    the walls).
 //!
 //! **Operators.** The constraint is the density sum itself, so both solves use its exact
 //! gradient: the poly6 gradient between particles and the walls' grad F_i (the blended (M6)
-//! gradient of a reconstructed wall, rho0 sum_b V_b grad W of a particle wall). With
+//! or exact (M16) gradient of a reconstructed wall with its contact weight's, rho0 sum_b V_b
+//! grad W of a particle wall). With
 //! kappa_i = p_i / rho_i^2 the pressure acceleration is
 //!
 //! ```text
