@@ -447,7 +447,7 @@ fn assert_at_rest(w: &Window) {
 both_solvers!(
     |s| assert_at_rest(settled_window(s)),
     hydrostatic_tank_comes_to_rest,
-    #[ignore = "fails with DFSPH: largest rms speed 0.0267 sqrt(g H) over 3.0-3.5 s (bound 0.01; 0.0213 before the wall contact weight (M18)), most of it in the wall layer; see docs/validation.md"]
+    #[ignore = "fails with DFSPH: largest rms speed 0.0267 sqrt(g H) over 3.0-3.5 s (bound 0.01; 0.0213 before the wall contact weight (M18)); see docs/validation.md"]
     hydrostatic_tank_comes_to_rest_dfsph,
 );
 

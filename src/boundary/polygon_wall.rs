@@ -4,8 +4,10 @@
 //! F_v. With `wall_density = "exact"` (the default) the density weight and its gradient are the
 //! kernel's integral over the true solid from the faces within h ((M15)-(M16)), over the part of
 //! the union of the walls' solids the wall owns ((M17)); with `"smooth"`
-//! they are blended over the voxel grid ((M5)-(M6)). A moving wall is queried in its body frame (SPEC sec. 7) and moves
-//! the fluid through its velocity at the F_v centroid ((M7)).
+//! they are blended over the voxel grid ((M5)-(M6)). For DFSPH a particle within r of the mesh
+//! also gets the contact weight of its density constraint ((M18)). A moving wall is queried in
+//! its body frame (SPEC sec. 7) and moves the fluid through its velocity at the F_v centroid
+//! ((M7)).
 
 use glam::Vec3A;
 use rayon::prelude::*;
