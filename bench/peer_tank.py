@@ -6,7 +6,8 @@ polywall run of bench/peer_tank_dfsph.toml (z up, tank [0, 1]^3, r = 0.02):
 
 Prints the settled surface, rms and largest speed, the density error near the walls (within
 h of the floor or a side), in the bulk and in the surface band, the lowest interior layer's
-pressure against rho0 g depth, the bulk fit of p(z) and the smallest gaps to the walls."""
+pressure against rho0 g depth, the bulk fit of p(z), the smallest gaps to the walls and the
+bulk's packing."""
 import glob
 import os
 import sys
@@ -54,6 +55,21 @@ def main(out_dir):
     print(f"bulk fit: dp/dz {slope:.0f} Pa/m (-rho0 g = {-RHO0 * G:.0f}), "
           f"at the floor {intercept / (RHO0 * G * surface):.3f} rho0 g H")
     print(f"smallest gap: floor {x[:, 2].min():.4f} m, sides {horiz.min():.4f} m")
+    nearest, within = packing(x, bulk)
+    print(f"bulk packing: mean nearest neighbour {nearest:.3f} x 2r, "
+          f"{within:.1f} neighbours within h (itself excluded)")
+
+
+def packing(x, sel):
+    """Mean nearest-neighbour distance / 2r and mean neighbours within h of the selected
+    particles: a liquid's nearest neighbour sits near the spacing 2r, a paired one's closer."""
+    nearest, within = [], []
+    for i in np.flatnonzero(sel):
+        d = np.linalg.norm(x - x[i], axis=1)
+        d[i] = np.inf
+        nearest.append(d.min())
+        within.append((d < H).sum())
+    return np.mean(nearest) / (2 * R), np.mean(within)
 
 
 if __name__ == "__main__":

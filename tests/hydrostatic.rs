@@ -185,6 +185,44 @@ both_solvers!(
     hydrostatic_tank_has_no_collapsed_pairs_dfsph,
 );
 
+/// The settled bulk is a liquid, not a fluid of pairs: a particle's nearest neighbour sits near
+/// the mean spacing (2r at the start; 0.94 x 2r in SPlisHSPlasH's DFSPH tank, docs/dfsph.md
+/// "The paired bulk"), while a paired bulk has each particle's partner at the separation's
+/// 1.25 r = 0.63 x 2r. The bound lies between the two.
+fn assert_bulk_is_not_paired(solver: SolverKind) {
+    let (sim, surface) = settled_tank(solver, 0.0);
+    let p = &sim.solver.particles.pos;
+    let (h, spacing) = (sim.solver.params.h, 2.0 * sim.solver.params.radius);
+    let bulk: Vec<usize> = (0..p.len())
+        .filter(|&i| side_dist(p[i]) > h && p[i].z > h && p[i].z < surface - h)
+        .collect();
+    let distances = |i: usize| {
+        (0..p.len())
+            .filter(move |&j| j != i)
+            .map(move |j| (p[i] - p[j]).length())
+    };
+    let nearest = |i: usize| distances(i).fold(f32::MAX, f32::min);
+    let per_particle = |total: f32| total / bulk.len() as f32;
+    let mean = per_particle(bulk.iter().map(|&i| nearest(i)).sum()) / spacing;
+    let within_h = per_particle(
+        bulk.iter()
+            .map(|&i| distances(i).filter(|&d| d < h).count() as f32)
+            .sum(),
+    );
+    println!(
+        "bulk ({} particles): mean nearest-neighbour distance {mean:.3} x 2r, {within_h:.1} neighbours within h",
+        bulk.len()
+    );
+    assert!(mean >= 0.85, "mean nearest neighbour {mean:.3} x 2r");
+}
+
+both_solvers!(
+    assert_bulk_is_not_paired,
+    hydrostatic_tank_bulk_is_not_paired,
+    #[ignore = "fails with DFSPH: mean nearest neighbour 0.614 x 2r, every bulk particle paired at the separation's 1.25 r (poly6 pairs, the cubic spline does not); see docs/dfsph.md"]
+    hydrostatic_tank_bulk_is_not_paired_dfsph,
+);
+
 /// Least-squares p = a z + b over the bulk (away from side walls, floor and surface):
 /// returns (dp/dz, p at the floor).
 fn bulk_pressure_fit(sim: &Simulation, surface: f32, offset: f32) -> (f64, f64) {
