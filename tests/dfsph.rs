@@ -187,7 +187,7 @@ fn dfsph_tank_with_reconstructed_walls_is_held_and_at_rest() {
 }
 
 #[test]
-#[ignore = "fails: p(0) reads 0.899 rho0 g H at 2 s (0.962 before the wall contact weight (M18)), the bulk gradient 7 % shallow (-9,151 Pa/m against -9,810): one snapshot of a column that still moves (rms 0.036 m/s); see docs/dfsph.md"]
+#[ignore = "fails: p(0) reads 0.947 rho0 g H at 2 s (0.899 before the contact limit (M20), 0.962 before the wall contact weight (M18)), the bulk gradient 1.5 % shallow (-9,662 Pa/m against -9,810): one snapshot of a column that still moves (rms 0.037 m/s); see docs/dfsph.md"]
 fn dfsph_tank_with_reconstructed_walls_is_hydrostatic() {
     tank_is_hydrostatic("reconstructed");
 }

@@ -143,7 +143,7 @@ both_solvers!(
     |s| assert_feature_density(s, Feature::Edge),
     /// Particles within h of two walls (a vertical edge, or where a side meets the floor).
     hydrostatic_tank_has_rest_density_at_edges,
-    #[ignore = "fails with DFSPH: -0.725 % of rho0 over 3.0-3.5 s (+0.958 % before the wall contact weight (M18)): the density solve holds the wall layer where the constraint's contact weight, which the reported density leaves out, meets the load; see docs/dfsph.md"]
+    #[ignore = "fails with DFSPH: -0.694 % of rho0 over 3.0-3.5 s (-0.725 % before the contact limit (M20), +0.958 % before the wall contact weight (M18)): the density solve holds the wall layer where the constraint's contact weight, which the reported density leaves out, meets the load; see docs/dfsph.md"]
     hydrostatic_tank_has_rest_density_at_edges_dfsph,
 );
 
@@ -152,7 +152,7 @@ both_solvers!(
     /// Particles within h of two sides and the floor (the four floor corners).
     #[ignore = "measured +0.510 % of rho0 (320 samples over 3.0-3.5 s; +0.481 % off the voxel grid), bulk +0.254 %: the exact wall (M15) lifted it from -1.448 %; the floor corners lie deeper than the mean particle, and the wall layer is held by the guard (the weight test)"]
     hydrostatic_tank_has_rest_density_at_corners,
-    #[ignore = "fails with DFSPH: -0.836 % of rho0 over 3.0-3.5 s (+1.802 % before the wall contact weight (M18)): as at the edges; see docs/dfsph.md"]
+    #[ignore = "fails with DFSPH: -0.822 % of rho0 over 3.0-3.5 s (-0.836 % before the contact limit (M20), +1.802 % before the wall contact weight (M18)): as at the edges; see docs/dfsph.md"]
     hydrostatic_tank_has_rest_density_at_corners_dfsph,
 );
 
@@ -219,7 +219,7 @@ fn assert_bulk_is_not_paired(solver: SolverKind) {
 both_solvers!(
     assert_bulk_is_not_paired,
     hydrostatic_tank_bulk_is_not_paired,
-    #[ignore = "fails with DFSPH: mean nearest neighbour 0.614 x 2r, every bulk particle paired at the separation's 1.25 r (poly6 pairs, the cubic spline does not); see docs/dfsph.md"]
+    #[ignore = "fails with DFSPH: mean nearest neighbour 0.613 x 2r, every bulk particle paired at the separation's 1.25 r (poly6 pairs, the cubic spline does not); see docs/dfsph.md"]
     hydrostatic_tank_bulk_is_not_paired_dfsph,
 );
 
@@ -419,7 +419,6 @@ both_solvers!(
     /// The same with the tank's walls through voxel centres.
     #[ignore = "measured 1.061 rho0 g H over 3.0-3.5 s (1.049 with the blended wall, which passed): as on the voxel grid"]
     hydrostatic_tank_off_the_voxel_grid_has_hydrostatic_bottom_pressure,
-    #[ignore = "fails with DFSPH: 0.937 rho0 g H over 3.0-3.5 s (0.952 before the wall contact weight (M18); 0.956 on the voxel grid): the settled surface lies 5.5 % below H, and the bulk fit's intercept follows it; see docs/dfsph.md"]
     hydrostatic_tank_off_the_voxel_grid_has_hydrostatic_bottom_pressure_dfsph,
 );
 
@@ -485,7 +484,7 @@ fn assert_at_rest(w: &Window) {
 both_solvers!(
     |s| assert_at_rest(settled_window(s)),
     hydrostatic_tank_comes_to_rest,
-    #[ignore = "fails with DFSPH: largest rms speed 0.0267 sqrt(g H) over 3.0-3.5 s (bound 0.01; 0.0213 before the wall contact weight (M18)); see docs/validation.md"]
+    #[ignore = "fails with DFSPH: largest rms speed 0.0277 sqrt(g H) over 3.0-3.5 s (bound 0.01; 0.0267 before the contact limit (M20), 0.0213 before the wall contact weight (M18)); see docs/validation.md"]
     hydrostatic_tank_comes_to_rest_dfsph,
 );
 
@@ -494,7 +493,7 @@ both_solvers!(
     /// The same tank shifted by half a voxel, so that its walls pass through voxel centres: no
     /// alignment of mesh and voxel grid is special for a user's scene.
     hydrostatic_tank_off_the_voxel_grid_comes_to_rest,
-    #[ignore = "fails with DFSPH: largest rms speed 0.0276 sqrt(g H) over 3.0-3.5 s (bound 0.01; 0.0216 before the wall contact weight (M18)); see docs/validation.md"]
+    #[ignore = "fails with DFSPH: largest rms speed 0.0283 sqrt(g H) over 3.0-3.5 s (bound 0.01; 0.0276 before the contact limit (M20), 0.0216 before the wall contact weight (M18)); see docs/validation.md"]
     hydrostatic_tank_off_the_voxel_grid_comes_to_rest_dfsph,
 );
 
@@ -534,7 +533,7 @@ both_solvers!(
     shipped_tank_comes_to_rest,
     #[ignore = "measured 0.0955 sqrt(g H) largest rms speed over 3.0-3.5 s (0.1045 with the blended wall): at the default artificial viscosity 0.02 the shipped tank still sloshes, 10x the bound"]
     shipped_hydrostatic_tank_comes_to_rest_at_default_settings,
-    #[ignore = "fails with DFSPH: largest rms speed 0.1149 sqrt(g H) over 3.0-3.5 s (bound 0.01; 0.0931 before the wall contact weight (M18), 0.0492 before the close pairs were separated); see docs/validation.md"]
+    #[ignore = "fails with DFSPH: largest rms speed 0.1115 sqrt(g H) over 3.0-3.5 s (bound 0.01; 0.1149 before the contact limit (M20), 0.0931 before the wall contact weight (M18), 0.0492 before the close pairs were separated); see docs/validation.md"]
     shipped_hydrostatic_tank_comes_to_rest_at_default_settings_dfsph,
 );
 

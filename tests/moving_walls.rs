@@ -217,7 +217,7 @@ fn accelerating_tank_tilts(solver: SolverKind) {
 both_solvers!(
     accelerating_tank_tilts,
     free_surface_of_an_accelerating_tank_tilts_to_atan_a_over_g,
-    #[ignore = "fails with DFSPH: tilt 14.635 deg against atan(a/g) = 14.036 deg (+0.599 deg, bound 0.5; +0.740 before the wall contact weight (M18)), surface 0.88 mm rms off a plane; see docs/validation.md"]
+    #[ignore = "fails with DFSPH: tilt 14.619 deg against atan(a/g) = 14.036 deg (+0.583 deg, bound 0.5; +0.599 before the contact limit (M20), +0.740 before the wall contact weight (M18)), surface 1.01 mm rms off a plane; see docs/validation.md"]
     free_surface_of_an_accelerating_tank_tilts_to_atan_a_over_g_dfsph,
 );
 

@@ -113,10 +113,11 @@ pub trait BoundaryModel: Send + Sync {
     fn density_gradient(&self, i: usize, x: Vec3A, ctx: &WallContext) -> (Vec3A, f32);
 
     /// For DFSPH: what the wall's contact weight (docs/method.md (M18)) adds to particle `i`'s
-    /// density constraint; the reported density leaves it out, and its gradient is part of
-    /// [`BoundaryModel::density_gradient`]'s. 0 for a wall without one.
-    fn contact_density(&self, _i: usize) -> f32 {
-        0.0
+    /// density constraint (the reported density leaves it out), its gradient (world frame,
+    /// also part of [`BoundaryModel::density_gradient`]'s) and that gradient dotted with the
+    /// wall's velocity, for the contact limit (M20). Zeros for a wall without one.
+    fn contact(&self, _i: usize) -> (f32, Vec3A, f32) {
+        (0.0, Vec3A::ZERO, 0.0)
     }
 
     /// Adds the wall's pressure and friction accelerations of particle `i` to `a`.

@@ -46,6 +46,7 @@ const NO_PLANE: PlaneSample = PlaneSample {
         density_grad: Vec3A::ZERO,
         moment: 0.0,
         contact: 0.0,
+        contact_grad: Vec3A::ZERO,
     },
     wall_velocity: Vec3A::ZERO,
 };
@@ -96,6 +97,15 @@ impl PolygonWall {
         }
     }
 
+    /// `grad` . the wall's velocity at particle `i`'s sample (0 for a static wall).
+    fn along_wall_velocity(&self, i: usize, grad: Vec3A) -> f32 {
+        if self.moving {
+            grad.dot(self.plane(i).wall_velocity)
+        } else {
+            0.0
+        }
+    }
+
     /// Particle `i`'s sample ([`NO_PLANE`] out of reach).
     fn plane(&self, i: usize) -> &PlaneSample {
         match self.slot[i] {
@@ -129,6 +139,7 @@ fn exact_weights(
                 density_grad: solid.gradient.as_vec3a() * rho0,
                 moment,
                 contact: 0.0,
+                contact_grad: Vec3A::ZERO,
             }
         }
     }
@@ -205,13 +216,19 @@ fn add_contact_weight(
     let u = 1.0 - dist / reach;
     let c = CONTACT_STIFFNESS * params.rho0;
     weights.contact = c * u * u;
-    weights.density_grad -= away * (2.0 * c * u / reach);
+    weights.contact_grad = -away * (2.0 * c * u / reach);
+    weights.density_grad += weights.contact_grad;
 }
 
 /// C's value at the wall, in rho0: stiff enough that a tank's wall layer stays off the guard's
 /// gap, soft enough that a piston's start does not fling the water (docs/dfsph.md, "The wall
 /// contact weight").
 const CONTACT_STIFFNESS: f32 = 0.4;
+
+/// (M20) C at 0.6 r, the most DFSPH's density solve lets a particle's predicted C reach even
+/// where the fluid around it is too sparse for the density constraint to act (a free surface
+/// meeting a wall), so that the solve, not the guard at r / 2, keeps it off the wall.
+pub const CONTACT_LIMIT: f32 = CONTACT_STIFFNESS * (1.0 - 0.6) * (1.0 - 0.6);
 
 impl BoundaryModel for PolygonWall {
     fn sample(
@@ -255,6 +272,7 @@ impl BoundaryModel for PolygonWall {
             let mut plane = sample_plane(boundary, exact, patch, pose.to_body(p), params);
             plane.normal = pose.rotate(plane.normal);
             plane.weights.density_grad = pose.rotate(plane.weights.density_grad);
+            plane.weights.contact_grad = pose.rotate(plane.weights.contact_grad);
             if plane.d.is_finite() {
                 // (M7): at the F_v-weighted centroid of the wall half-space
                 let depth = h * weights::viscosity_centroid_depth(plane.d / h);
@@ -280,21 +298,17 @@ impl BoundaryModel for PolygonWall {
         *moment += w.moment;
     }
 
-    fn contact_density(&self, i: usize) -> f32 {
-        self.plane(i).weights.contact
+    fn contact(&self, i: usize) -> (f32, Vec3A, f32) {
+        let weights = &self.plane(i).weights;
+        let grad = weights.contact_grad;
+        (weights.contact, grad, self.along_wall_velocity(i, grad))
     }
 
     /// The density weight's gradient (the blended (M6) or the one plane's, with (M18)'s), and
     /// the wall's velocity at the F_v centroid ((M7)) for a moving wall.
     fn density_gradient(&self, i: usize, _x: Vec3A, _ctx: &WallContext) -> (Vec3A, f32) {
-        let plane = self.plane(i);
-        let grad = plane.weights.density_grad;
-        let moving = if self.moving {
-            grad.dot(plane.wall_velocity)
-        } else {
-            0.0
-        };
-        (grad, moving)
+        let grad = self.plane(i).weights.density_grad;
+        (grad, self.along_wall_velocity(i, grad))
     }
 
     fn add_acceleration(&self, i: usize, fluid: &FluidParticle, ctx: &WallContext, a: &mut Vec3A) {

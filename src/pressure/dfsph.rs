@@ -61,12 +61,13 @@ use glam::{Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
 
 use super::close_pairs::{separate_close_pairs, MIN_PAIR_DISTANCE};
+use super::solve_settings::{Solve, SolveSettings};
 use super::wall_terms::{Terms, WallTerms};
 use super::{CarriedState, PressureSolver, SolveStats, StepContext, StepStages};
+use crate::boundary::polygon_wall::CONTACT_LIMIT;
 use crate::boundary::FluidParticle;
 use crate::sph::neighbours::permute;
 use crate::sph::pairs::{auto_budget, Pair, PairGeometry, PairList, PairScratch, BLOCK};
-use crate::sph::params::Params;
 use crate::sph::particles::Particles;
 
 /// 1 / alpha below this (a particle without neighbours or walls): no correction.
@@ -80,11 +81,6 @@ const MIN_DENOMINATOR: f32 = 1e-9;
 const MIN_DIVERGENCE_NEIGHBOURS: f32 = 20.0;
 /// Neighbours within h = 4r of a site of the rest lattice (spacing 2r).
 const LATTICE_NEIGHBOURS: f32 = 26.0;
-
-/// Largest warm-start value of the density solve's dt sum beta, times rho0 (SPlisHSPlasH's
-/// 0.00025 in its units), and of the divergence solve's sum beta, times rho0 (its 0.5).
-const WARM_LIMIT_DENSITY: f32 = 2.5e-4;
-const WARM_LIMIT_DIVERGENCE: f32 = 0.5;
 
 /// DFSPH's per-particle data.
 #[derive(Default)]
@@ -112,13 +108,6 @@ pub struct Dfsph {
     /// The last step's rule value (before any cut to land on a frame).
     previous_dt: f32,
     stats: SolveStats,
-}
-
-/// Which of the two solves runs.
-#[derive(Clone, Copy, PartialEq)]
-enum Solve {
-    Divergence,
-    Density,
 }
 
 impl Dfsph {
@@ -174,12 +163,15 @@ impl Dfsph {
                         // (M3) is WCSPH's; DFSPH's operators are exact gradients
                         let mut moment = 0.0;
                         let (mut grad, mut flux, mut contact) = (Vec3A::ZERO, 0.0, 0.0);
+                        let (mut contact_grad, mut contact_flux) = (Vec3A::ZERO, 0.0);
                         for (wall, wctx) in ctx.walls.iter().zip(&walls) {
                             wall.model.add_density(i, xi, wctx, &mut r, &mut moment);
                             let (g, f) = wall.model.density_gradient(i, xi, wctx);
                             grad += g;
                             flux += f;
-                            contact += wall.model.contact_density(i);
+                            let (c, cg, cf) = wall.model.contact(i);
+                            (contact, contact_grad, contact_flux) =
+                                (contact + c, contact_grad + cg, contact_flux + cf);
                         }
                         *rho = r;
                         let walls = LATTICE_NEIGHBOURS * (r - fluid) / rho0;
@@ -197,6 +189,8 @@ impl Dfsph {
                                 grad: grad3,
                                 flux,
                                 contact,
+                                contact_grad: contact_grad.into(),
+                                contact_flux,
                             },
                         );
                     }
@@ -209,6 +203,7 @@ impl Dfsph {
     fn update_source(&mut self, particles: &Particles, ctx: &StepContext, solve: Solve, dt: f32) {
         let (vel, rho) = (&particles.vel, &particles.rho);
         let rho0 = ctx.params.rho0;
+        let contact_limit = CONTACT_LIMIT * rho0;
         let (wall, sparse) = (&self.wall, &self.sparse);
         self.source.resize(vel.len(), 0.0);
         self.pairs
@@ -225,11 +220,16 @@ impl Dfsph {
                     }
                     let terms = wall.get(i);
                     rate += Vec3A::from(terms.grad).dot(vel[i]) - terms.flux;
+                    // (M20): C_i predicted alone, for a particle the density constraint leaves
+                    let approach = Vec3A::from(terms.contact_grad).dot(vel[i]) - terms.contact_flux;
+                    let contact = terms.contact + dt * approach;
                     *s = match solve {
                         Solve::Divergence if sparse[i] => 0.0,
                         Solve::Divergence => rate.max(0.0),
                         // (M18): the constraint's density is the reported one plus C_i
-                        Solve::Density => (rho[i] + terms.contact + dt * rate - rho0).max(0.0),
+                        Solve::Density => (rho[i] + terms.contact + dt * rate - rho0)
+                            .max(contact - contact_limit)
+                            .max(0.0),
                     };
                 }
             });
@@ -563,38 +563,5 @@ fn pair_geometry<'a>(pos: &'a [Vec3A], ctx: &StepContext<'a>) -> PairGeometry<'a
         h: ctx.params.h,
         poly6: ctx.kernels.poly6,
         mass: ctx.params.mass,
-    }
-}
-
-/// What one solve iterates with: the factor from the source to beta, the warm start's cap, the
-/// stopping tolerance on the mean source, the least iterations, and the factor the warm start
-/// is stored with (free of dt: sum beta for the divergence solve, dt sum beta for density).
-struct SolveSettings {
-    scale: f32,
-    limit: f32,
-    tolerance: f64,
-    min_iterations: u32,
-    stored_scale: f32,
-}
-
-impl SolveSettings {
-    fn of(solve: Solve, prm: &Params, dt: f32) -> SolveSettings {
-        let rho0 = prm.rho0;
-        match solve {
-            Solve::Divergence => SolveSettings {
-                scale: 1.0,
-                limit: WARM_LIMIT_DIVERGENCE / rho0,
-                tolerance: (prm.dfsph.max_divergence_error * rho0 / dt) as f64,
-                min_iterations: 1,
-                stored_scale: 1.0,
-            },
-            Solve::Density => SolveSettings {
-                scale: 1.0 / dt,
-                limit: WARM_LIMIT_DENSITY / rho0,
-                tolerance: (prm.dfsph.max_density_error * rho0) as f64,
-                min_iterations: prm.dfsph.min_iterations,
-                stored_scale: dt,
-            },
-        }
     }
 }

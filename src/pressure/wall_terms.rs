@@ -18,6 +18,9 @@ pub struct Terms {
     pub flux: f32,
     /// Sum over the walls of the contact weight C_i, which the density constraint adds.
     pub contact: f32,
+    /// Sum over the walls of grad C_i and of grad C_i . v_wall, for the contact limit (M20).
+    pub contact_grad: Vec3,
+    pub contact_flux: f32,
 }
 
 /// Marks a particle without wall terms.
@@ -75,12 +78,14 @@ pub struct BlockTerms<'a> {
 
 impl BlockTerms<'_> {
     /// Sets the terms of the block's particle `k`; kept unless all are +0 (what
-    /// [`WallTerms::get`] gives without terms, so reading them back is exact).
+    /// [`WallTerms::get`] gives without terms, so reading them back is exact; C's gradient
+    /// and flux vanish where C does).
     pub fn set(&mut self, k: usize, terms: Terms) {
         let Terms {
             grad,
             flux,
             contact,
+            ..
         } = terms;
         let zero = grad.to_array().iter().all(|c| c.to_bits() == 0)
             && flux.to_bits() == 0
@@ -115,6 +120,7 @@ mod tests {
                 grad,
                 flux,
                 contact,
+                ..Terms::default()
             }
         };
         let bits = |t: Terms| {

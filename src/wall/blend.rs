@@ -21,6 +21,8 @@ pub struct WallWeights {
     /// DFSPH's contact weight (docs/method.md (M18)): its density constraint adds it, the
     /// reported density leaves it out; its gradient is part of `density_grad`.
     pub contact: f32,
+    /// The contact weight's own gradient, for the contact limit (M20).
+    pub contact_grad: Vec3A,
 }
 
 impl WallWeights {
@@ -32,6 +34,7 @@ impl WallWeights {
             density_grad: n * (weights::density_slope(alpha, rho0) / h),
             moment: weights::gradient_moment(alpha),
             contact: 0.0,
+            contact_grad: Vec3A::ZERO,
         }
     }
 }

@@ -1,0 +1,49 @@
+//! What one of DFSPH's two solves iterates with ([`super::dfsph`]): its source's scale, the
+//! warm start's cap and stored scale, its stopping tolerance and least iterations.
+
+use crate::sph::params::Params;
+
+/// Largest warm-start value of the density solve's dt sum beta, times rho0 (SPlisHSPlasH's
+/// 0.00025 in its units), and of the divergence solve's sum beta, times rho0 (its 0.5).
+const WARM_LIMIT_DENSITY: f32 = 2.5e-4;
+const WARM_LIMIT_DIVERGENCE: f32 = 0.5;
+
+/// Which of the two solves runs.
+#[derive(Clone, Copy, PartialEq)]
+pub enum Solve {
+    Divergence,
+    Density,
+}
+
+/// What one solve iterates with: the factor from the source to beta, the warm start's cap, the
+/// stopping tolerance on the mean source, the least iterations, and the factor the warm start
+/// is stored with (free of dt: sum beta for the divergence solve, dt sum beta for density).
+pub struct SolveSettings {
+    pub scale: f32,
+    pub limit: f32,
+    pub tolerance: f64,
+    pub min_iterations: u32,
+    pub stored_scale: f32,
+}
+
+impl SolveSettings {
+    pub fn of(solve: Solve, prm: &Params, dt: f32) -> SolveSettings {
+        let rho0 = prm.rho0;
+        match solve {
+            Solve::Divergence => SolveSettings {
+                scale: 1.0,
+                limit: WARM_LIMIT_DIVERGENCE / rho0,
+                tolerance: (prm.dfsph.max_divergence_error * rho0 / dt) as f64,
+                min_iterations: 1,
+                stored_scale: 1.0,
+            },
+            Solve::Density => SolveSettings {
+                scale: 1.0 / dt,
+                limit: WARM_LIMIT_DENSITY / rho0,
+                tolerance: (prm.dfsph.max_density_error * rho0) as f64,
+                min_iterations: prm.dfsph.min_iterations,
+                stored_scale: dt,
+            },
+        }
+    }
+}
