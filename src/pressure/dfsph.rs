@@ -170,8 +170,9 @@ impl Dfsph {
                             grad += g;
                             flux += f;
                             let (c, cg, cf) = wall.model.contact(i);
-                            (contact, contact_grad, contact_flux) =
-                                (contact + c, contact_grad + cg, contact_flux + cf);
+                            contact += c;
+                            contact_grad += cg;
+                            contact_flux += cf;
                         }
                         *rho = r;
                         let walls = LATTICE_NEIGHBOURS * (r - fluid) / rho0;
@@ -220,16 +221,20 @@ impl Dfsph {
                     }
                     let terms = wall.get(i);
                     rate += Vec3A::from(terms.grad).dot(vel[i]) - terms.flux;
-                    // (M20): C_i predicted alone, for a particle the density constraint leaves
-                    let approach = Vec3A::from(terms.contact_grad).dot(vel[i]) - terms.contact_flux;
-                    let contact = terms.contact + dt * approach;
                     *s = match solve {
                         Solve::Divergence if sparse[i] => 0.0,
                         Solve::Divergence => rate.max(0.0),
-                        // (M18): the constraint's density is the reported one plus C_i
-                        Solve::Density => (rho[i] + terms.contact + dt * rate - rho0)
-                            .max(contact - contact_limit)
-                            .max(0.0),
+                        Solve::Density => {
+                            // (M20): C_i predicted alone, for a particle the density
+                            // constraint leaves
+                            let approach =
+                                Vec3A::from(terms.contact_grad).dot(vel[i]) - terms.contact_flux;
+                            let contact = terms.contact + dt * approach;
+                            // (M18): the constraint's density is the reported one plus C_i
+                            (rho[i] + terms.contact + dt * rate - rho0)
+                                .max(contact - contact_limit)
+                                .max(0.0)
+                        }
                     };
                 }
             });

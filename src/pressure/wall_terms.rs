@@ -1,8 +1,8 @@
 //! DFSPH's per-particle wall terms, sum over the walls of grad F_i, of grad F_i . v_wall
-//! (docs/dfsph.md) and of the contact weight C_i (docs/method.md (M18)), kept only for the
-//! particles that have any: a particle farther than h from every wall has none, and in a tank
-//! most particles are (about 4 % have terms in the 1M bench). A particle costs 2 bytes, and 20
-//! more with terms, against 20 for all of them.
+//! (docs/dfsph.md) and of the contact weight C_i with its gradient and flux (docs/method.md
+//! (M18), (M20)), kept only for the particles that have any: a particle farther than h from
+//! every wall has none, and in a tank most particles are (about 4 % have terms in the 1M
+//! bench). A particle costs 2 bytes, and 36 more with terms, against 36 for all of them.
 
 use glam::Vec3;
 use rayon::prelude::*;
