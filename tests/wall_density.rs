@@ -16,6 +16,7 @@ use std::f64::consts::PI;
 
 use glam::{DAffine3, DQuat, DVec3, Vec3A};
 use polywall::boundary::polygon_wall::density_weights;
+use polywall::sph::kernels::DensityKernel;
 use polywall::sph::params::{DfsphParams, Params, PressureTerms, WallDensity};
 use polywall::wall::exact_solid::ExactSolid;
 use polywall::wall::solid_union::{unite, UnionPatch, UnionWall};
@@ -43,6 +44,7 @@ fn params(mode: WallDensity) -> Params {
         artificial_viscosity: 0.02,
         pressure_terms: PressureTerms::Consistent,
         wall_density: mode,
+        density_kernel: DensityKernel::Poly6,
         wall_contact: false,
         dfsph: DfsphParams::default(),
     }

@@ -6,6 +6,7 @@ use std::f64::consts::{PI, TAU};
 use std::path::{Path, PathBuf};
 
 use glam::{DVec3, IVec3, Vec3A};
+use polywall::sph::kernels::DensityKernel;
 use polywall::wall::geometry::triangle_box_overlap;
 use polywall::wall::planes::{edge_dihedral, edge_plane, vertex_plane, vertex_solid_angle, Plane};
 use polywall::wall::topology::Topology;
@@ -1434,7 +1435,9 @@ fn smooth_wall_weights_are_the_face_planes_along_a_face() {
                 o + rng.random_range(0.001..0.04),
             );
             let plane = boundary.query(p).unwrap();
-            let smooth = boundary.smooth_weights(p, h, rho0).unwrap();
+            let smooth = boundary
+                .smooth_weights(p, h, rho0, DensityKernel::Poly6)
+                .unwrap();
             let alpha = plane.d / h;
             // Relative checks: the weights vanish like (1 - alpha)^4..5 and about 1 in 20 of
             // these points has alpha > 0.95, where an absolute tolerance passes anything. The
@@ -1484,7 +1487,12 @@ fn smooth_wall_density_is_continuous_across_plane_switches() {
                 let s = boundary.query(x).unwrap();
                 weights::density(s.d / h, rho0)
             };
-            let smooth = |x: Vec3A| boundary.smooth_weights(x, h, rho0).unwrap().density;
+            let smooth = |x: Vec3A| {
+                boundary
+                    .smooth_weights(x, h, rho0, DensityKernel::Poly6)
+                    .unwrap()
+                    .density
+            };
             nearest_jump = nearest_jump.max((one_plane(q) - one_plane(p)).abs());
             smooth_jump = smooth_jump.max((smooth(q) - smooth(p)).abs());
             y += step;
@@ -1515,8 +1523,15 @@ fn smooth_wall_density_is_continuous_across_plane_switches() {
         if to_centres.min_element() < 1e-3 || to_centres.max_element() > 1.0 - 1e-3 {
             continue;
         }
-        let w = boundary.smooth_weights(p, h, rho0).unwrap();
-        let rho = |x: Vec3A| boundary.smooth_weights(x, h, rho0).unwrap().density;
+        let w = boundary
+            .smooth_weights(p, h, rho0, DensityKernel::Poly6)
+            .unwrap();
+        let rho = |x: Vec3A| {
+            boundary
+                .smooth_weights(x, h, rho0, DensityKernel::Poly6)
+                .unwrap()
+                .density
+        };
         let fd = Vec3A::new(
             rho(p + Vec3A::X * e) - rho(p - Vec3A::X * e),
             rho(p + Vec3A::Y * e) - rho(p - Vec3A::Y * e),

@@ -21,7 +21,7 @@ use rustc_hash::FxHashMap;
 
 use super::{BoundaryModel, FluidParticle, GuardPlane, Slip, WallContext};
 use crate::motion::WallPose;
-use crate::sph::kernels::Kernels;
+use crate::sph::kernels::{DensityKernel, Kernels};
 use crate::sph::params::{Params, PressureTerms};
 use crate::wall::{DiscreteBoundary, TriMesh};
 
@@ -38,16 +38,24 @@ pub struct ParticleWall {
     cells: FxHashMap<IVec3, (u32, u32)>,
     /// [`rest_distance`] of the fluid lattice: closer start sites are dropped.
     rest_distance: f32,
+    /// The density kernel of the volumes, the density and its gradient.
+    kernel: DensityKernel,
 }
 
 impl ParticleWall {
     /// Samples every triangle of `mesh` at spacing at most `spacing` (rows parallel to its
     /// longest edge, plus its three edges), drops samples closer than half a spacing to an
     /// earlier one (shared edges and vertices are sampled by every triangle touching them), and
-    /// computes the volumes with the poly6 kernel of support `kernels`' h. `spacing` is the
+    /// computes the volumes with the density kernel `kernel` of support `kernels`' h, which its
+    /// density and gradient then use too (the solver's, (M19)). `spacing` is the
     /// fluid's particle radius r (Akinci et al. 2012: boundary particles at half the fluid's
     /// spacing 2r), so the fluid lattice's rest distance is taken at spacing 2r, h = 4r.
-    pub fn sample(mesh: &TriMesh, spacing: f64, kernels: &Kernels) -> ParticleWall {
+    pub fn sample(
+        mesh: &TriMesh,
+        spacing: f64,
+        kernels: &Kernels,
+        kernel: DensityKernel,
+    ) -> ParticleWall {
         let min_gap = 0.5 * spacing;
         let mut kept = Dedup::new(min_gap);
         let mut pos = Vec::new();
@@ -82,6 +90,7 @@ impl ParticleWall {
             cell_size: h,
             cells,
             rest_distance: rest_distance(2.0 * spacing, 4.0 * spacing) as f32,
+            kernel,
         };
         wall.volume = wall
             .pos
@@ -89,7 +98,7 @@ impl ParticleWall {
             .map(|&p| {
                 let mut sum = 0.0;
                 wall.for_each_near(p, |k| {
-                    sum += kernels.poly6.w_r2((wall.pos[k] - p).length_squared())
+                    sum += kernels.density_w_r2(kernel, (wall.pos[k] - p).length_squared())
                 });
                 1.0 / sum // includes W(0) of the particle itself, so never zero
             })
@@ -131,7 +140,7 @@ impl ParticleWall {
 
     /// Density the wall adds at `x`: rho0 sum_b V_b W(x - x_b).
     pub fn density(&self, x: Vec3A, kernels: &Kernels, rho0: f32) -> f32 {
-        rho0 * self.volume_sum(x, |r2| kernels.poly6.w_r2(r2))
+        rho0 * self.volume_sum(x, |r2| kernels.density_w_r2(self.kernel, r2))
     }
 
     /// The wall's share of the gradient moment at `x` (see the solver's density pass):
@@ -149,7 +158,8 @@ impl ParticleWall {
         let mut g = Vec3A::ZERO;
         self.for_each_near(x, |b| {
             let r_vec = x - self.pos[b];
-            g -= r_vec * (self.volume[b] * kernels.poly6.grad_over_r(r_vec.length_squared()));
+            let r2 = r_vec.length_squared();
+            g -= r_vec * (self.volume[b] * kernels.density_grad_over_r(self.kernel, r2));
         });
         g * rho0
     }
@@ -383,7 +393,7 @@ mod tests {
     fn sampling_covers_the_mesh_evenly() {
         let (side, s) = (0.1, 0.005);
         let k = Kernels::new(4.0 * s as f32);
-        let wall = ParticleWall::sample(&square(side), s, &k);
+        let wall = ParticleWall::sample(&square(side), s, &k, DensityKernel::Poly6);
         let pos = wall.positions();
         for i in 0..=40 {
             for j in 0..=40 {
@@ -413,7 +423,7 @@ mod tests {
     fn volumes_give_rest_density_on_the_sheet() {
         let (side, s) = (0.2, 0.005);
         let k = Kernels::new(4.0 * s as f32);
-        let wall = ParticleWall::sample(&square(side), s, &k);
+        let wall = ParticleWall::sample(&square(side), s, &k, DensityKernel::Poly6);
         let h = k.h;
         let interior = |p: Vec3A| p.x.min(p.y).min(side as f32 - p.x.max(p.y)) > h;
         let mut worst = 0.0f32;
@@ -432,7 +442,7 @@ mod tests {
         let (side, s) = (0.2, 0.0025);
         let h = 4.0 * s as f32;
         let k = Kernels::new(h);
-        let wall = ParticleWall::sample(&square(side), s, &k);
+        let wall = ParticleWall::sample(&square(side), s, &k, DensityKernel::Poly6);
         let centre = Vec3A::new(0.1, 0.1, 0.0);
         let on = wall.density(centre, &k, 1000.0);
         let half = wall.density(centre + Vec3A::Z * (0.5 * h), &k, 1000.0);
@@ -451,10 +461,11 @@ mod tests {
         let r = 0.0025;
         let (s, h) = (2.0 * r, 4.0 * r);
         let k = Kernels::new(h as f32);
-        let wall = ParticleWall::sample(&square(0.2), r, &k);
+        let wall = ParticleWall::sample(&square(0.2), r, &k, DensityKernel::Poly6);
         let d = rest_distance(s, h);
         assert!((d / r - 2.3).abs() < 0.1, "{}", d / r);
-        let mass = 1000.0 * s.powi(3) / crate::sph::resolution::lattice_density_sum(s, h);
+        let mass = 1000.0 * s.powi(3)
+            / crate::sph::resolution::lattice_density_sum(s, h, DensityKernel::Poly6);
         let x = DVec3::new(0.1, 0.1, d);
         let mut fluid = 0.0;
         for i in -3..=3 {
@@ -477,7 +488,7 @@ mod tests {
         let s = 0.0025;
         let h = 4.0 * s as f32;
         let k = Kernels::new(h);
-        let wall = ParticleWall::sample(&square(0.2), s, &k);
+        let wall = ParticleWall::sample(&square(0.2), s, &k, DensityKernel::Poly6);
         let prm = crate::sph::params::test_params(h);
         let d = 0.5 * h;
         let x = Vec3A::new(0.1, 0.1, d);

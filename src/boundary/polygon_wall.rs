@@ -112,17 +112,17 @@ fn exact_weights(
     patch: &UnionPatch,
     boundary: &DiscreteBoundary,
     p: Vec3A,
-    h: f32,
-    rho0: f32,
+    params: &Params,
 ) -> WallWeights {
-    match exact.seen(boundary.mesh(), patch, p, h) {
+    let (h, rho0, kernel) = (params.h, params.rho0, params.density_kernel);
+    match exact.seen(boundary.mesh(), patch, p, h, kernel) {
         Seen::Nothing => WallWeights::default(),
         Seen::Plane { d, normal } => {
-            WallWeights::of_plane(d as f32, normal.as_vec3a(), h, rho0) // SPEC eq. 8-10, exact here
+            WallWeights::of_plane(d as f32, normal.as_vec3a(), h, rho0, kernel) // exact here
         }
         Seen::Solid(solid) => {
             let moment = boundary
-                .smooth_weights(p, h, rho0)
+                .smooth_weights(p, h, rho0, kernel)
                 .map_or(0.0, |blend| blend.moment);
             WallWeights {
                 density: rho0 * solid.fraction as f32,
@@ -165,13 +165,13 @@ fn sample_plane(
     } else {
         (w.d, w.normal, w.fills)
     };
-    let (h, rho0) = (params.h, params.rho0);
+    let (h, rho0, kernel) = (params.h, params.rho0, params.density_kernel);
     let mut weights = match (exact, params.wall_density) {
-        (Some(exact), _) => Some(exact_weights(exact, patch, boundary, p, h, rho0)),
+        (Some(exact), _) => Some(exact_weights(exact, patch, boundary, p, params)),
         (None, WallDensity::Nearest) => None,
-        (None, _) => boundary.smooth_weights(p, h, rho0),
+        (None, _) => boundary.smooth_weights(p, h, rho0, kernel),
     }
-    .unwrap_or_else(|| WallWeights::of_plane(d, normal, h, rho0)); // SPEC eq. 8-10
+    .unwrap_or_else(|| WallWeights::of_plane(d, normal, h, rho0, kernel)); // SPEC eq. 8-10
     if params.wall_contact && d < params.radius + boundary.voxel_size() as f32 {
         add_contact_weight(&mut weights, boundary, p, params);
     }

@@ -51,7 +51,7 @@ pub fn measure(
     scene.simulation.solver = solver;
     let res = simulate(&scene, dir)?;
     let rho0 = scene.fluid.density;
-    let Resolution { radius: r, h, .. } = Resolution::new(scene.simulation.particle_radius, rho0);
+    let Resolution { radius: r, h, .. } = Resolution::new(scene.simulation.particle_radius);
     let b = scene.wall[0].box_.expect("the tank is a box");
     let n_bins = 6;
     let mut sum = vec![(0.0, 0usize); n_bins];

@@ -133,7 +133,7 @@ pub fn measure(
     let (s, u, n) = (ramp.downhill(), ramp.across(), ramp.normal());
     let b = scene.wall[0].box_.expect("the ramp is a box");
     let (half_len, half_width) = (0.5 * (b.max[0] - b.min[0]), 0.5 * (b.max[1] - b.min[1]));
-    let h = Resolution::new(radius, scene.fluid.density).h;
+    let h = Resolution::new(radius).h;
     let on_face = |f: &Frame| {
         f.particles.iter().all(|p| {
             let x = DVec3::from_array(p.pos.map(f64::from));

@@ -134,7 +134,7 @@ pub fn measure(
     let res = simulate(&scene, dir)?;
     let frame_at =
         |t: f64| &res.frames[((t * FRAME_RATE).round() as usize).min(res.frames.len() - 1)];
-    let band = 2.0 * Resolution::new(radius, 1000.0).h; // two kernel radii
+    let band = 2.0 * Resolution::new(radius).h; // two kernel radii
     let on = TIMES
         .iter()
         .filter(|&&t| t <= duration + 1e-9)

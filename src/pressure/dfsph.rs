@@ -169,7 +169,7 @@ impl Dfsph {
                             neighbours += 1.0;
                         }
                         // SPEC eq. 5 with the walls' weights, the fluid's from the pairs `of` found
-                        let fluid = mass * block.candidate_sum(i, scratch, |r2| k.poly6.w_r2(r2));
+                        let fluid = mass * block.candidate_sum(i, scratch, |r2| k.cubic.w_r2(r2));
                         let mut r = fluid;
                         // (M3) is WCSPH's; DFSPH's operators are exact gradients
                         let mut moment = 0.0;
@@ -561,7 +561,7 @@ fn pair_geometry<'a>(pos: &'a [Vec3A], ctx: &StepContext<'a>) -> PairGeometry<'a
         pos,
         grid: ctx.grid,
         h: ctx.params.h,
-        poly6: ctx.kernels.poly6,
+        kernel: ctx.kernels.cubic,
         mass: ctx.params.mass,
     }
 }

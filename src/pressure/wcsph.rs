@@ -208,8 +208,11 @@ mod tests {
         let mut prm = test_params(h);
         let s0 = 0.5 * h;
         prm.mass = (1000.0 * (s0 as f64).powi(3)
-            / crate::sph::resolution::lattice_density_sum(s0 as f64, h as f64))
-            as f32;
+            / crate::sph::resolution::lattice_density_sum(
+                s0 as f64,
+                h as f64,
+                crate::sph::kernels::DensityKernel::Poly6,
+            )) as f32;
         (prm.mu, prm.artificial_viscosity) = (0.0, 0.0);
         let mut particles = Particles::default();
         for i in -3..=3 {

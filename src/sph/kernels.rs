@@ -122,11 +122,72 @@ impl ViscosityLaplacian {
     }
 }
 
-/// The three kernels for one support radius.
+/// The cubic spline (Monaghan's M4, support h), DFSPH's density kernel (docs/method.md (M19)):
+/// W(q) = 8 / (pi h^3) (1 - 6 q^2 + 6 q^3) for q = r / h <= 1/2, 16 / (pi h^3) (1 - q)^3 to 1.
+/// Unlike poly6, a DFSPH constraint on its density sum does not pair the particles.
+#[derive(Clone, Copy, Debug)]
+pub struct CubicSpline {
+    h: f32,
+    h2: f32,
+    norm: f32,
+}
+
+impl CubicSpline {
+    pub fn new(h: f32) -> Self {
+        Self {
+            h,
+            h2: h * h,
+            norm: 8.0 / (PI * h * h * h),
+        }
+    }
+
+    /// W as a function of the squared distance.
+    #[inline(always)]
+    pub fn w_r2(&self, r2: f32) -> f32 {
+        if r2 >= self.h2 {
+            return 0.0;
+        }
+        let q = r2.sqrt() / self.h;
+        if q <= 0.5 {
+            self.norm * (1.0 + 6.0 * q * q * (q - 1.0))
+        } else {
+            let x = 1.0 - q;
+            2.0 * self.norm * x * x * x
+        }
+    }
+
+    /// |grad W| / r as a function of r^2: grad W(r_vec) = -grad_over_r(r^2) r_vec, finite at 0.
+    #[inline(always)]
+    pub fn grad_over_r(&self, r2: f32) -> f32 {
+        if r2 >= self.h2 {
+            return 0.0;
+        }
+        let q = r2.sqrt() / self.h;
+        if q <= 0.5 {
+            self.norm * (12.0 - 18.0 * q) / self.h2
+        } else {
+            let x = 1.0 - q;
+            6.0 * self.norm * x * x / (self.h2 * q)
+        }
+    }
+}
+
+/// Which kernel a solver's density sums use, and so the walls' density weights with it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DensityKernel {
+    /// poly6: WCSPH's.
+    #[default]
+    Poly6,
+    /// The cubic spline: DFSPH's (docs/method.md (M19)).
+    CubicSpline,
+}
+
+/// The kernels for one support radius.
 #[derive(Clone, Copy, Debug)]
 pub struct Kernels {
     pub h: f32,
     pub poly6: Poly6,
+    pub cubic: CubicSpline,
     pub spiky: SpikyGrad,
     pub visc: ViscosityLaplacian,
 }
@@ -136,8 +197,27 @@ impl Kernels {
         Self {
             h,
             poly6: Poly6::new(h),
+            cubic: CubicSpline::new(h),
             spiky: SpikyGrad::new(h),
             visc: ViscosityLaplacian::new(h),
+        }
+    }
+
+    /// W of the density kernel `kind` at squared distance r2.
+    #[inline(always)]
+    pub fn density_w_r2(&self, kind: DensityKernel, r2: f32) -> f32 {
+        match kind {
+            DensityKernel::Poly6 => self.poly6.w_r2(r2),
+            DensityKernel::CubicSpline => self.cubic.w_r2(r2),
+        }
+    }
+
+    /// |grad W| / r of the density kernel `kind` at squared distance r2.
+    #[inline(always)]
+    pub fn density_grad_over_r(&self, kind: DensityKernel, r2: f32) -> f32 {
+        match kind {
+            DensityKernel::Poly6 => self.poly6.grad_over_r(r2),
+            DensityKernel::CubicSpline => self.cubic.grad_over_r(r2),
         }
     }
 }

@@ -1,8 +1,8 @@
 //! The neighbour pairs within h of one step, for a solver that visits them many times
 //! (DFSPH's density pass, its Jacobi iterations and its viscosity pass).
 //!
-//! A pair is the neighbour's index j, r_ij = x_i - x_j and the poly6 factor
-//! ws = m |grad W_poly6(r_ij)| / r. The positions do not move while the pairs are used, so
+//! A pair is the neighbour's index j, r_ij = x_i - x_j and the density kernel's factor
+//! ws = m |grad W(r_ij)| / r (DFSPH's cubic spline, (M19)). The positions do not move while the pairs are used, so
 //! r and ws are recomputed from them, bit for bit as they were found, and only which
 //! particles are neighbours needs keeping. A particle's neighbours are found among the
 //! particles of the 27 grid cells around its cell ([`Neighbourhood`]: about 216 candidates at
@@ -27,7 +27,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
 
-use super::kernels::Poly6;
+use super::kernels::CubicSpline;
 use super::neighbours::{NeighbourGrid, Neighbourhood};
 use super::pair_block::CachedBlock;
 pub use super::pair_block::Form;
@@ -51,18 +51,18 @@ pub struct Pair {
     pub j: u32,
     /// x_i - x_j.
     pub r: Vec3,
-    /// m g_poly6(r): m grad W_poly6(r_ij) = -ws r.
+    /// m grad W(r_ij) = -ws r.
     pub ws: f32,
 }
 
 /// What the pairs are found and computed from: the sorted positions, their grid, h^2, the
-/// poly6 kernel and the particle mass.
+/// cubic spline and the particle mass.
 #[derive(Clone, Copy)]
 pub struct PairGeometry<'a> {
     pub pos: &'a [Vec3A],
     pub grid: &'a NeighbourGrid,
     pub h: f32,
-    pub poly6: Poly6,
+    pub kernel: CubicSpline,
     pub mass: f32,
 }
 
@@ -71,7 +71,7 @@ impl PairGeometry<'_> {
     #[inline(always)]
     fn pair(&self, xi: Vec3A, j: u32) -> Pair {
         let r = Vec3::from(xi - self.pos[j as usize]);
-        let ws = self.mass * self.poly6.grad_over_r(r.length_squared());
+        let ws = self.mass * self.kernel.grad_over_r(r.length_squared());
         Pair { j, r, ws }
     }
 
@@ -446,7 +446,7 @@ mod tests {
             pos,
             grid,
             h: 0.1,
-            poly6: Poly6::new(0.1),
+            kernel: CubicSpline::new(0.1),
             mass: 0.5,
         };
         let bits = |p: Pair| {

@@ -3,6 +3,8 @@
 use glam::Vec3A;
 use serde::Deserialize;
 
+use super::kernels::DensityKernel;
+
 /// Which pair of pressure terms the solver uses (`[fluid] pressure_terms`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -71,6 +73,15 @@ impl SolverKind {
             SolverKind::Dfsph => 0.5,
         }
     }
+
+    /// The kernel of the density sums (and the walls' density weights): DFSPH's constraint on
+    /// a poly6 sum pairs the particles, on the cubic spline's it does not (docs/method.md (M19)).
+    pub fn density_kernel(self) -> DensityKernel {
+        match self {
+            SolverKind::Wcsph => DensityKernel::Poly6,
+            SolverKind::Dfsph => DensityKernel::CubicSpline,
+        }
+    }
 }
 
 /// DFSPH's stopping rules, step cap and pair cache (`[simulation]` keys of the same names;
@@ -131,6 +142,8 @@ pub struct Params {
     pub artificial_viscosity: f32,
     pub pressure_terms: PressureTerms,
     pub wall_density: WallDensity,
+    /// The kernel of the density sums and the walls' density weights.
+    pub density_kernel: DensityKernel,
     /// A reconstructed wall adds its contact weight to the density (docs/method.md (M18)); set
     /// for DFSPH, whose density constraint needs it to hold the wall layer.
     pub wall_contact: bool,
@@ -155,6 +168,7 @@ pub(crate) fn test_params(h: f32) -> Params {
         artificial_viscosity: 0.02,
         pressure_terms: PressureTerms::Consistent,
         wall_density: WallDensity::Exact,
+        density_kernel: DensityKernel::Poly6,
         wall_contact: false,
         dfsph: DfsphParams::default(),
     }

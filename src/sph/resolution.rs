@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 
-use super::kernels::Poly6;
+use super::kernels::{DensityKernel, Kernels};
 
 /// Sizes that follow from the particle radius, in f64 for the set-up and f32 for the step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -14,28 +14,31 @@ pub struct Resolution {
     pub spacing: f64,
     /// Kernel support h = 4r.
     pub h: f64,
-    /// Particle mass rho0 (2r)^3 / S, S the lattice density sum (M9).
-    pub mass: f64,
 }
 
 impl Resolution {
-    pub fn new(radius: f64, rho0: f64) -> Resolution {
-        let spacing = 2.0 * radius;
-        let h = 4.0 * radius;
+    pub fn new(radius: f64) -> Resolution {
         Resolution {
             radius,
-            spacing,
-            h,
-            mass: rho0 * spacing.powi(3) / lattice_density_sum(spacing, h),
+            spacing: 2.0 * radius,
+            h: 4.0 * radius,
         }
+    }
+
+    /// Particle mass rho0 (2r)^3 / S, S the lattice density sum of the solver's density
+    /// kernel (M9), so that the start lattice sums to rho0.
+    pub fn particle_mass(&self, rho0: f64, kernel: DensityKernel) -> f64 {
+        rho0 * self.spacing.powi(3) / lattice_density_sum(self.spacing, self.h, kernel)
     }
 }
 
-/// Sum over a cubic lattice of spacing `s` of poly6 W(r_ij) s^3: the density of a lattice
-/// particle per unit of rho0 if each particle had mass rho0 s^3 (M9: 1.0098 at h = 2s).
-pub fn lattice_density_sum(s: f64, h: f64) -> f64 {
-    let kernel = Poly6::new(h as f32);
-    sum_over_lattice(s, h, |x| kernel.w_r2(x.length_squared() as f32) as f64) * s.powi(3)
+/// Sum over a cubic lattice of spacing `s` of W(r_ij) s^3 for the density kernel `kernel`: the
+/// density of a lattice particle per unit of rho0 if each particle had mass rho0 s^3 (M9:
+/// 1.0098 for poly6 at h = 2s, 0.99997 for the cubic spline).
+pub fn lattice_density_sum(s: f64, h: f64, kernel: DensityKernel) -> f64 {
+    let kernels = Kernels::new(h as f32);
+    let w = |x: DVec3| kernels.density_w_r2(kernel, x.length_squared() as f32) as f64;
+    sum_over_lattice(s, h, w) * s.powi(3)
 }
 
 /// Sum of `term` over the points of a cubic lattice of spacing `s` (one of them at the origin)

@@ -6,7 +6,8 @@
 use glam::Vec3A;
 
 use super::boundary::DiscreteBoundary;
-use super::weights;
+use super::{cubic_spline_faces, weights};
+use crate::sph::kernels::DensityKernel;
 
 /// The wall weights a particle's density pass and pressure force need: one plane's
 /// ([`WallWeights::of_plane`]) or a blend of several ([`DiscreteBoundary::smooth_weights`]).
@@ -24,12 +25,23 @@ pub struct WallWeights {
 }
 
 impl WallWeights {
-    /// One plane's weights at signed distance `d` along its normal `n`: SPEC's sec. 3 values.
-    pub fn of_plane(d: f32, n: Vec3A, h: f32, rho0: f32) -> WallWeights {
+    /// One plane's weights at signed distance `d` along its normal `n`: SPEC's sec. 3 values,
+    /// the density weight of `kernel` ((M19) for the cubic spline).
+    pub fn of_plane(d: f32, n: Vec3A, h: f32, rho0: f32, kernel: DensityKernel) -> WallWeights {
         let alpha = d / h;
+        let (density, slope) = match kernel {
+            DensityKernel::Poly6 => (
+                weights::density(alpha, rho0),
+                weights::density_slope(alpha, rho0),
+            ),
+            DensityKernel::CubicSpline => {
+                let (f, slope) = cubic_spline_faces::half_space(alpha as f64);
+                (rho0 * f as f32, rho0 * slope as f32)
+            }
+        };
         WallWeights {
-            density: weights::density(alpha, rho0),
-            density_grad: n * (weights::density_slope(alpha, rho0) / h),
+            density,
+            density_grad: n * (slope / h),
             moment: weights::gradient_moment(alpha),
             contact: 0.0,
         }
@@ -45,7 +57,13 @@ impl DiscreteBoundary {
     /// (at edges and vertices) the nearest-voxel rule jumps, by 0.087 rho0 at a 90 degree
     /// valley, while this ramps over one voxel. `None` when no centre around `p` has a voxel
     /// within reach.
-    pub fn smooth_weights(&self, p: Vec3A, h: f32, rho0: f32) -> Option<WallWeights> {
+    pub fn smooth_weights(
+        &self,
+        p: Vec3A,
+        h: f32,
+        rho0: f32,
+        kernel: DensityKernel,
+    ) -> Option<WallWeights> {
         let a = self.grid.cell_size as f32;
         let u = p / a - 0.5;
         let base = u.floor();
@@ -62,7 +80,7 @@ impl DiscreteBoundary {
         };
         if let Some(j) = self.candidates.uniform_plane(base.as_ivec3()) {
             let (d, n) = seen(j);
-            return Some(WallWeights::of_plane(d, n, h, rho0));
+            return Some(WallWeights::of_plane(d, n, h, rho0, kernel));
         }
         // distinct planes seen from p (d, n) with their summed trilinear weight and its
         // gradient (several centres often share a plane: evaluated once)
@@ -98,7 +116,7 @@ impl DiscreteBoundary {
         (count > 0).then(|| {
             let mut blend = WallWeights::default();
             for &(d, n, weight, dweight) in &planes[..count] {
-                let one = WallWeights::of_plane(d, n, h, rho0);
+                let one = WallWeights::of_plane(d, n, h, rho0, kernel);
                 blend.density += weight * one.density;
                 blend.density_grad += one.density_grad * weight + dweight * one.density;
                 blend.moment += weight * one.moment;

@@ -9,6 +9,7 @@ use super::mesh::TriMesh;
 use super::near_faces::{CellFaces, NearFaces};
 use super::solid_integral::{solid_integral, SolidIntegral};
 use super::solid_union::{MovingCut, UnionPatch, WallSolid};
+use crate::sph::kernels::DensityKernel;
 
 /// One wall's faces for the exact density.
 #[derive(Clone, Debug)]
@@ -50,7 +51,14 @@ impl ExactSolid {
     }
 
     /// The solid seen from `p` (body frame) with this step's `patch`; `mesh` is the wall's.
-    pub fn seen(&self, mesh: &TriMesh, patch: &UnionPatch, p: Vec3A, h: f32) -> Seen {
+    pub fn seen(
+        &self,
+        mesh: &TriMesh,
+        patch: &UnionPatch,
+        p: Vec3A,
+        h: f32,
+        kernel: DensityKernel,
+    ) -> Seen {
         let mesh = self.surface.as_ref().unwrap_or(mesh);
         let (q, h) = (p.as_dvec3(), h as f64);
         let mut patched = patch.near(q, h).peekable();
@@ -63,11 +71,16 @@ impl ExactSolid {
                     return Seen::Plane { d, normal };
                 }
                 let plane = plane_square(q, d, normal, h);
-                Seen::Solid(solid_integral(q, h, plane.into_iter().chain(patched)))
+                Seen::Solid(solid_integral(
+                    q,
+                    h,
+                    kernel,
+                    plane.into_iter().chain(patched),
+                ))
             }
             CellFaces::Several(list) => {
                 let faces = list.iter().map(|&t| mesh.corners(t));
-                Seen::Solid(solid_integral(q, h, faces.chain(patched)))
+                Seen::Solid(solid_integral(q, h, kernel, faces.chain(patched)))
             }
         }
     }
@@ -137,12 +150,13 @@ mod tests {
         for x in [-0.47, -0.43, -0.35, 0.0] {
             let p = Vec3A::new(x, 0.013, 0.04);
             assert!(matches!(exact.near.at(p), CellFaces::Plane(_)));
-            let want = solid_integral(p.as_dvec3(), h, owned.iter().copied());
-            let got = match exact.seen(&slab, &patch, p, h as f32) {
+            let kernel = DensityKernel::Poly6;
+            let want = solid_integral(p.as_dvec3(), h, kernel, owned.iter().copied());
+            let got = match exact.seen(&slab, &patch, p, h as f32, kernel) {
                 Seen::Solid(s) => s,
                 Seen::Plane { d, normal } => {
                     let plane = plane_square(p.as_dvec3(), d, normal, h);
-                    solid_integral(p.as_dvec3(), h, plane.into_iter())
+                    solid_integral(p.as_dvec3(), h, kernel, plane.into_iter())
                 }
                 Seen::Nothing => panic!("{x}: nothing seen"),
             };

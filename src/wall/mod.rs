@@ -8,7 +8,7 @@
 //! boundary and its eq. 15 query), `nearest` (the nearest-voxel search; `cell_index` maps its query cells to their lists), `weights` (F_rho, F_v,
 //! F_p of sec. 3), `blend` (the weights a particle takes, blended over the voxel grid),
 //! `crossing` (exact mesh queries of the guard), `reach` (which particles may see a voxel),
-//! `solid_integral` (the exact wall density), `near_faces` (the faces it sums per cell),
+//! `solid_integral` (the exact wall density; `cubic_spline_faces` its faces for DFSPH's kernel), `near_faces` (the faces it sums per cell),
 //! `solid_union` (the union of overlapping solids it integrates over; `convex_part` clips
 //! faces against a convex component), `exact_solid` (one
 //! wall's faces for it).
@@ -18,6 +18,7 @@ pub mod boundary;
 pub mod cell_index;
 pub mod convex_part;
 pub mod crossing;
+pub mod cubic_spline_faces;
 pub mod exact_solid;
 pub mod geometry;
 pub mod inside;

@@ -8,10 +8,13 @@
 
 use glam::DVec3;
 
+use super::cubic_spline_faces;
+use crate::sph::kernels::DensityKernel;
+
 /// poly6's normalisation at h = 1: W(u) = K (1 - u^2)^3.
 const K: f64 = 315.0 / (64.0 * std::f64::consts::PI);
 /// The radial moment P(0) = int_0^1 u^2 W(u) du = 1 / (4 pi) (W integrates to 1).
-const P0: f64 = 1.0 / (4.0 * std::f64::consts::PI);
+pub(super) const P0: f64 = 1.0 / (4.0 * std::f64::consts::PI);
 
 /// (M15) the density face term G(t) = -P0 / t + A(t^2), A's coefficients in t^2 (h = 1).
 const A: [f64; 5] = [
@@ -26,7 +29,7 @@ const B: [f64; 5] = [-K / 8.0, K / 2.0, -3.0 * K / 4.0, K / 2.0, -K / 8.0];
 
 /// Below this |l| or |s| (units of h) an edge or face adds nothing: the terms it would add
 /// cancel in the limit (an edge seen edge-on from the particle's foot, a face in its plane).
-const DEGENERATE: f64 = 1e-12;
+pub(super) const DEGENERATE: f64 = 1e-12;
 
 /// A face sum below -INSIDE means the particle is inside the solid; between it and 0 is
 /// rounding of a sum that is 0 (no face within h), or a particle deeper than the guard lets one
@@ -43,7 +46,8 @@ pub struct SolidIntegral {
     pub gradient: DVec3,
 }
 
-/// The kernel integral over the solid bounded by `triangles` near `p`: each triangle's
+/// The integral of the density kernel `kernel` over the solid bounded by `triangles` near
+/// `p` (the poly6 faces below, the cubic spline's in [`cubic_spline_faces`]): each triangle's
 /// corners counter-clockwise seen from outside the solid (its normal points away from it).
 /// Exact when `triangles` holds every face within `h` of `p` of a closed surface (faces
 /// farther off add zero, so extra ones are harmless). `p` inside the solid is detected by the
@@ -51,11 +55,12 @@ pub struct SolidIntegral {
 pub fn solid_integral(
     p: DVec3,
     h: f64,
+    kernel: DensityKernel,
     triangles: impl Iterator<Item = [DVec3; 3]>,
 ) -> SolidIntegral {
     let (mut sum, mut flux) = (0.0, DVec3::ZERO);
     for tri in triangles {
-        let face = face_terms(tri.map(|v| (v - p) / h));
+        let face = face_terms(tri.map(|v| (v - p) / h), kernel);
         sum += face.density;
         flux += face.normal * face.kernel_area;
     }
@@ -71,14 +76,14 @@ pub fn solid_integral(
 
 /// One face's share: `density` = s int_face P(r) / r^3 dA (M15) and `kernel_area` =
 /// int_face W dA (M16), with `normal` the face's unit normal.
-struct FaceTerms {
-    density: f64,
-    kernel_area: f64,
-    normal: DVec3,
+pub(super) struct FaceTerms {
+    pub density: f64,
+    pub kernel_area: f64,
+    pub normal: DVec3,
 }
 
 /// The terms of triangle `v` (relative to the particle, units of h).
-fn face_terms(v: [DVec3; 3]) -> FaceTerms {
+fn face_terms(v: [DVec3; 3], kernel: DensityKernel) -> FaceTerms {
     let normal = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero();
     // the particle's height above the face's plane (positive on the side the normal points to)
     let s = -normal.dot(v[0]);
@@ -89,6 +94,9 @@ fn face_terms(v: [DVec3; 3]) -> FaceTerms {
     };
     if s.abs() >= 1.0 || normal == DVec3::ZERO {
         return terms;
+    }
+    if kernel == DensityKernel::CubicSpline {
+        return cubic_spline_faces::face_terms(v, normal, s);
     }
     let s2 = s * s;
     let (a, b) = (shifted(&A, s2), shifted(&B, s2));
@@ -189,8 +197,21 @@ fn powers_integral(l2: f64, t: f64) -> [f64; 4] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sph::kernels::Poly6;
-    use crate::wall::{weights, TriMesh};
+    use crate::sph::kernels::Kernels;
+    use crate::wall::{cubic_spline_faces, weights, TriMesh};
+
+    const KERNELS: [DensityKernel; 2] = [DensityKernel::Poly6, DensityKernel::CubicSpline];
+
+    /// The half-space weight of `kernel` at `alpha` and its slope in alpha.
+    fn half_space(kernel: DensityKernel, alpha: f64) -> (f64, f64) {
+        match kernel {
+            DensityKernel::Poly6 => (
+                weights::density(alpha as f32, 1.0) as f64,
+                weights::density_slope(alpha as f32, 1.0) as f64,
+            ),
+            DensityKernel::CubicSpline => cubic_spline_faces::half_space(alpha),
+        }
+    }
 
     /// A big square (two triangles) at z = 0 with the solid below.
     fn floor(size: f64) -> Vec<[DVec3; 3]> {
@@ -204,43 +225,47 @@ mod tests {
     #[test]
     fn a_face_gives_the_half_space_weights() {
         let h = 0.08;
-        for alpha in [0.01, 0.1, 0.3, 0.5, 0.8, 0.99, 1.2] {
-            // off the diagonal and off centre, so that edges seen edge-on are not involved
-            let p = DVec3::new(0.013, -0.021, alpha * h);
-            let got = solid_integral(p, h, floor(1.0).into_iter());
-            let want = weights::density(alpha as f32, 1.0) as f64;
-            assert!(
-                (got.fraction - want).abs() < 1e-6,
-                "alpha {alpha}: {got:?} vs {want}"
-            );
-            let slope = weights::density_slope(alpha as f32, 1.0) as f64 / h;
-            assert!(
-                (got.gradient.z - slope).abs() < 1e-5 * (1.0 / h),
-                "{got:?} vs {slope}"
-            );
-            assert!(got.gradient.truncate().length() < 1e-9 / h);
+        for kernel in KERNELS {
+            for alpha in [0.01, 0.1, 0.3, 0.5, 0.8, 0.99, 1.2] {
+                // off the diagonal and off centre, so that edges seen edge-on are not involved
+                let p = DVec3::new(0.013, -0.021, alpha * h);
+                let got = solid_integral(p, h, kernel, floor(1.0).into_iter());
+                let (want, slope) = half_space(kernel, alpha.min(1.0));
+                assert!(
+                    (got.fraction - want).abs() < 1e-6,
+                    "{kernel:?}, alpha {alpha}: {got:?} vs {want}"
+                );
+                let slope = slope / h;
+                assert!(
+                    (got.gradient.z - slope).abs() < 1e-5 * (1.0 / h),
+                    "{kernel:?}: {got:?} vs {slope}"
+                );
+                assert!(got.gradient.truncate().length() < 1e-9 / h);
+            }
         }
     }
 
     #[test]
     fn the_particle_above_the_diagonal_or_a_vertex_sees_the_same_face() {
         let h = 0.08;
-        for p in [
-            DVec3::new(0.0, 0.0, 0.3 * h),
-            DVec3::new(0.02, 0.02, 0.3 * h),
-        ] {
-            let got = solid_integral(p, h, floor(1.0).into_iter());
-            let want = weights::density(0.3, 1.0) as f64;
-            assert!((got.fraction - want).abs() < 1e-6, "{p}: {got:?} vs {want}");
+        for kernel in KERNELS {
+            for p in [
+                DVec3::new(0.0, 0.0, 0.3 * h),
+                DVec3::new(0.02, 0.02, 0.3 * h),
+            ] {
+                let got = solid_integral(p, h, kernel, floor(1.0).into_iter());
+                let want = half_space(kernel, 0.3).0;
+                assert!((got.fraction - want).abs() < 1e-6, "{p}: {got:?} vs {want}");
+            }
         }
     }
 
     /// Midpoint-rule quadrature of W over a solid, on a grid anchored at the origin so that
     /// the coordinate planes (the test's faces) lie on cell boundaries: independent of the
     /// face formulas.
-    fn brute_force(p: DVec3, h: f64, inside: impl Fn(DVec3) -> bool) -> f64 {
+    fn brute_force(p: DVec3, h: f64, kernel: DensityKernel, inside: impl Fn(DVec3) -> bool) -> f64 {
         let dx = h / 80.0;
-        let w = Poly6::new(h as f32);
+        let kernels = Kernels::new(h as f32);
         let lo = ((p - DVec3::splat(h)) / dx).floor().as_ivec3();
         let hi = ((p + DVec3::splat(h)) / dx).ceil().as_ivec3();
         let mut sum = 0.0;
@@ -249,7 +274,7 @@ mod tests {
                 for k in lo.z..hi.z {
                     let x = (DVec3::new(i as f64, j as f64, k as f64) + 0.5) * dx;
                     if inside(x) {
-                        sum += w.w_r2((x - p).length_squared() as f32) as f64;
+                        sum += kernels.density_w_r2(kernel, (x - p).length_squared() as f32) as f64;
                     }
                 }
             }
@@ -267,24 +292,26 @@ mod tests {
     /// points near a feature at the origin.
     fn check_feature(tris: &[[DVec3; 3]], inside: impl Fn(DVec3) -> bool, points: &[DVec3]) {
         let h = 0.08;
-        for &p in points {
-            let got = solid_integral(p, h, tris.iter().copied());
-            let want = brute_force(p, h, &inside);
-            assert!(
-                (got.fraction - want).abs() < 5e-4,
-                "{p}: {} vs {want}",
-                got.fraction
-            );
-            let e = 1e-6;
-            let diff = DVec3::from_array([DVec3::X, DVec3::Y, DVec3::Z].map(|axis| {
-                let at = |q: DVec3| solid_integral(q, h, tris.iter().copied()).fraction;
-                (at(p + axis * e) - at(p - axis * e)) / (2.0 * e)
-            }));
-            assert!(
-                (got.gradient - diff).length() < 1e-5 * diff.length().max(1.0 / h),
-                "{p}: {} vs {diff}",
-                got.gradient
-            );
+        for kernel in KERNELS {
+            for &p in points {
+                let got = solid_integral(p, h, kernel, tris.iter().copied());
+                let want = brute_force(p, h, kernel, &inside);
+                assert!(
+                    (got.fraction - want).abs() < 5e-4,
+                    "{kernel:?} {p}: {} vs {want}",
+                    got.fraction
+                );
+                let e = 1e-6;
+                let diff = DVec3::from_array([DVec3::X, DVec3::Y, DVec3::Z].map(|axis| {
+                    let at = |q: DVec3| solid_integral(q, h, kernel, tris.iter().copied());
+                    (at(p + axis * e).fraction - at(p - axis * e).fraction) / (2.0 * e)
+                }));
+                assert!(
+                    (got.gradient - diff).length() < 1e-5 * diff.length().max(1.0 / h),
+                    "{kernel:?} {p}: {} vs {diff}",
+                    got.gradient
+                );
+            }
         }
     }
 

@@ -53,7 +53,7 @@ impl Simulation {
 
     fn assemble(scene: &Scene) -> Result<Simulation> {
         let sim = &scene.simulation;
-        let res = Resolution::new(sim.particle_radius, scene.fluid.density);
+        let res = Resolution::new(sim.particle_radius);
         // Walls first: the fluid lattice is cut against them.
         let mut warnings = Vec::new();
         let placed = walls::place_walls(scene, &res, &mut warnings)?;
@@ -121,7 +121,7 @@ impl Simulation {
     /// `scene.simulation.duration`): loads and places the walls' meshes, allocates nothing
     /// else. [`Simulation::from_scene`] checks the same estimate (at the scene's duration).
     pub fn estimate_size(scene: &Scene, duration: f64) -> Result<size::SizeEstimate> {
-        let res = Resolution::new(scene.simulation.particle_radius, scene.fluid.density);
+        let res = Resolution::new(scene.simulation.particle_radius);
         let placed = walls::place_walls(scene, &res, &mut Vec::new())?;
         let fluid_meshes = fluid_mesh::place_fluid_meshes(scene)?;
         let sizes = wall_sizes(scene, &placed);
@@ -138,7 +138,7 @@ impl Simulation {
     /// docs/scene.md ("Size limits") or the available memory; for a `--duration` that differs
     /// from the scene's, which [`Simulation::from_scene`] checks.
     pub fn check_size(scene: &Scene, duration: f64) -> Result<()> {
-        let res = Resolution::new(scene.simulation.particle_radius, scene.fluid.density);
+        let res = Resolution::new(scene.simulation.particle_radius);
         let placed = walls::place_walls(scene, &res, &mut Vec::new())?;
         let fluid_meshes = fluid_mesh::place_fluid_meshes(scene)?;
         check_sizes(scene, &res, duration, &placed, &fluid_meshes)
@@ -194,7 +194,7 @@ fn make_params(scene: &Scene, res: &Resolution, sound_speed: f64, wall_gap: f64)
     Params {
         radius: res.radius as f32,
         h: res.h as f32,
-        mass: res.mass as f32,
+        mass: res.particle_mass(scene.fluid.density, sim.solver.density_kernel()) as f32,
         rho0: scene.fluid.density as f32,
         mu: scene.fluid.viscosity as f32,
         sound_speed: sound_speed as f32,
@@ -211,6 +211,7 @@ fn make_params(scene: &Scene, res: &Resolution, sound_speed: f64, wall_gap: f64)
         artificial_viscosity: scene.fluid.artificial_viscosity as f32,
         pressure_terms: scene.fluid.pressure_terms,
         wall_density: sim.wall_density,
+        density_kernel: sim.solver.density_kernel(),
         wall_contact: sim.solver == SolverKind::Dfsph,
         dfsph: DfsphParams {
             max_density_error: sim.max_density_error as f32,

@@ -10,7 +10,7 @@ use crate::boundary::polygon_wall::PolygonWall;
 use crate::boundary::{BoundaryMethod, BoundaryModel, Wall};
 use crate::motion::{rotation_from_deg, Keyframe, Motion};
 use crate::scene::{KindSpec, MotionSpec, Scene, WallSpec};
-use crate::sph::kernels::Kernels;
+use crate::sph::kernels::{DensityKernel, Kernels};
 use crate::sph::params::WallDensity;
 use crate::sph::resolution::Resolution;
 use crate::wall::solid_union::{unite, UnionWall, WallSolid};
@@ -51,7 +51,10 @@ pub fn place_walls(
 /// The walls of `placed` (from [`place_walls`] of the same scene) with their discrete
 /// boundaries and boundary models.
 pub fn build_walls(scene: &Scene, placed: Vec<PlacedWall>, res: &Resolution) -> Result<Vec<Wall>> {
-    let density = scene.simulation.wall_density;
+    let density = (
+        scene.simulation.wall_density,
+        scene.simulation.solver.density_kernel(),
+    );
     let boundaries = scene
         .wall
         .iter()
@@ -68,7 +71,7 @@ pub fn build_walls(scene: &Scene, placed: Vec<PlacedWall>, res: &Resolution) -> 
         .zip(&boundaries)
         .map(|(w, b)| {
             let joins = w.boundary == BoundaryMethod::Reconstructed
-                && density == WallDensity::Exact
+                && density.0 == WallDensity::Exact
                 && b.kind() != WallKind::Shell;
             joins.then(|| UnionWall {
                 mesh: b.mesh(),
@@ -140,7 +143,7 @@ fn build_wall(
     boundary: DiscreteBoundary,
     solid: WallSolid,
     res: &Resolution,
-    density: WallDensity,
+    (density, kernel): (WallDensity, DensityKernel),
 ) -> Result<Wall> {
     let PlacedWall { label, mesh, .. } = placed;
     let model: Box<dyn BoundaryModel> = match w.boundary {
@@ -152,6 +155,7 @@ fn build_wall(
             &mesh,
             res.radius,
             &Kernels::new(res.h as f32),
+            kernel,
         )),
     };
     let motion = w.motion.as_ref().map_or(Motion::Static, make_motion);
