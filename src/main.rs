@@ -19,6 +19,7 @@ use polywall::output::up_axis::UpAxis;
 use polywall::render::{render_run_as, FluidStyle, FrameSelection, View};
 use polywall::run::{run, RunOptions};
 use polywall::scene::Scene;
+use polywall::sph::kernels::DensityKernel;
 use polywall::sph::params::SolverKind;
 use polywall::time_to_solution::{
     run_time_to_solution, TimeToSolutionOptions, TimeToSolutionReport,
@@ -103,6 +104,9 @@ enum Command {
         /// With --time-to-solution: CFL number (default: the solver's, docs/scene.md).
         #[arg(long)]
         cfl: Option<f64>,
+        /// With --time-to-solution: the density kernel ([simulation] density_kernel).
+        #[arg(long, value_enum, default_value = "poly6")]
+        density_kernel: DensityKernel,
     },
     /// Draw PNG pictures of a run's frames: DIR/render/<view>_NNNNN.png (default: the last frame).
     Render {
@@ -190,12 +194,14 @@ fn real_main() -> Result<ExitCode> {
             time_to_solution,
             duration,
             cfl,
+            density_kernel,
         } => {
             init_threads(threads)?;
             if time_to_solution {
                 let options = TimeToSolutionOptions {
                     particles,
                     solver: solver.unwrap_or(SolverKind::Dfsph),
+                    density_kernel,
                     duration,
                     cfl,
                     pair_cache_mb,

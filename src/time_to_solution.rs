@@ -15,6 +15,7 @@ use serde::Serialize;
 use crate::bench::{cpu_seconds, dam_break_scene, load_average};
 use crate::run::check_physical;
 use crate::scene::Auto;
+use crate::sph::kernels::DensityKernel;
 use crate::sph::params::SolverKind;
 use crate::sph::timings::PhaseTimes;
 use crate::world::Simulation;
@@ -26,6 +27,8 @@ pub struct TimeToSolutionOptions {
     /// Wanted particle count; the lattice has the nearest n^3 (27,000: the peer's r = 0.02 m).
     pub particles: usize,
     pub solver: SolverKind,
+    /// The density kernel (`[simulation] density_kernel`).
+    pub density_kernel: DensityKernel,
     /// Simulated seconds.
     pub duration: f64,
     /// CFL number; `None`: the solver's default (the peer's rule for DFSPH).
@@ -37,6 +40,7 @@ pub struct TimeToSolutionOptions {
 #[derive(Clone, Debug, Serialize)]
 pub struct TimeToSolutionReport {
     pub solver: &'static str,
+    pub density_kernel: DensityKernel,
     pub particles: usize,
     pub particle_radius: f64,
     pub duration: f64,
@@ -82,6 +86,7 @@ pub fn run_time_to_solution(opts: &TimeToSolutionOptions) -> Result<TimeToSoluti
     let mut scene = dam_break_scene(n, None, opts.solver, opts.pair_cache_mb)?;
     let sim_section = &mut scene.simulation;
     sim_section.duration = opts.duration;
+    sim_section.density_kernel = opts.density_kernel;
     if let Some(cfl) = opts.cfl {
         sim_section.cfl = Auto::Value(cfl);
     }
@@ -111,6 +116,7 @@ pub fn run_time_to_solution(opts: &TimeToSolutionOptions) -> Result<TimeToSoluti
     let guard = sim.solver.guard_hits;
     Ok(TimeToSolutionReport {
         solver: sim.solver.pressure_solver_name(),
+        density_kernel: opts.density_kernel,
         particles: sim.solver.particles.len(),
         particle_radius,
         duration: opts.duration,
@@ -134,8 +140,8 @@ impl TimeToSolutionReport {
     /// Human-readable lines for the terminal.
     pub fn print(&self) {
         println!(
-            "dam break, time to solution: {} particles, r = {:.4} m, {}, {:.2} s simulated, {} threads",
-            self.particles, self.particle_radius, self.solver, self.duration, self.threads
+            "dam break, time to solution: {} particles, r = {:.4} m, {} ({:?} density kernel), {:.2} s simulated, {} threads",
+            self.particles, self.particle_radius, self.solver, self.density_kernel, self.duration, self.threads
         );
         println!(
             "{:.1} s wall ({:.1} s CPU), {} steps, mean iterations {:.2} (density) / {:.2} (divergence)",

@@ -53,15 +53,16 @@ fn run_verbose(sim: &mut Simulation, t_end: f64, every: f64) {
 }
 
 /// The 0.32 m tank of tests/hydrostatic.rs, 0.2 m deep (2,560 particles), with DFSPH and
-/// `boundary` walls, settled for 1.5 s and then run to 2 s. Returns the simulation and the
+/// `boundary` walls and the density kernel `kernel`, settled for 1.5 s and then run to 2 s. Returns the simulation and the
 /// share of the column's weight M g that the walls' pressure terms carry (the mean over the last
 /// 0.5 s of the upward wall force, `Solver::wall_forces`, from the reported pressure).
-fn dfsph_tank(boundary: &str) -> (Simulation, f64) {
+fn dfsph_tank(boundary: &str, kernel: &str) -> (Simulation, f64) {
     let toml = format!(
         r#"
         [simulation]
         particle_radius = {R}
         solver = "dfsph"
+        density_kernel = "{kernel}"
         [fluid]
         viscosity = 0.05
         artificial_viscosity = 0.1
@@ -88,7 +89,7 @@ fn dfsph_tank(boundary: &str) -> (Simulation, f64) {
         steps += 1.0;
     }
     let share = lift / steps / weight;
-    println!("{boundary}: the walls' pressure carries {share:.3} M g over 1.5-2 s");
+    println!("{boundary}, {kernel}: the walls' pressure carries {share:.3} M g over 1.5-2 s");
     (sim, share)
 }
 
@@ -107,11 +108,22 @@ fn compression(sim: &Simulation) -> (f64, f64) {
     )
 }
 
+/// What [`judge_tank`] measured.
+struct Judged {
+    /// The bulk pressure fitted in height and extrapolated to the floor, / rho0 g H.
+    floor: f64,
+    /// The mean and the largest |rho / rho0 - 1| within h of a wall (below the free-surface
+    /// band).
+    near: f64,
+    near_max: f64,
+    /// The rms speed (m/s).
+    rms: f64,
+}
+
 /// The tank's checks: bulk pressure fitted in height and extrapolated to the floor against
 /// rho0 g H (H the water's depth at rest density), the density within h of a wall (below the
-/// free-surface band), and the rms speed. Returns (p(0) / rho0 g H, near-wall mean density
-/// error, rms speed).
-fn judge_tank(sim: &Simulation) -> (f64, f64, f64) {
+/// free-surface band), and the rms speed.
+fn judge_tank(sim: &Simulation) -> Judged {
     let p = &sim.solver.particles;
     let prm = &sim.solver.params;
     let (h, rho0) = (prm.h, prm.rho0);
@@ -154,27 +166,38 @@ fn judge_tank(sim: &Simulation) -> (f64, f64, f64) {
         sim.solver.guard_hits,
         sim.solver.steps
     );
-    (floor, near_mean, rms)
+    Judged {
+        floor,
+        near: near_mean,
+        near_max,
+        rms,
+    }
 }
 
 /// The tank at rest, judged by Newton and by its state: the walls' pressure carries the column's
 /// weight (within 1 %), the near-wall density is within 1 % of rho0, the water comes to rest
 /// (rms below 0.05 m/s), and it is not compressed on average (below 0.1 %).
 fn tank_is_held_and_at_rest(boundary: &str) {
-    let (sim, share) = dfsph_tank(boundary);
-    let (_, near, rms) = judge_tank(&sim);
+    tank_is_held_and_at_rest_with(boundary, "poly6");
+}
+
+fn tank_is_held_and_at_rest_with(boundary: &str, kernel: &str) -> Judged {
+    let (sim, share) = dfsph_tank(boundary, kernel);
+    let judged = judge_tank(&sim);
+    let Judged { near, rms, .. } = judged;
     let (mean_c, _) = compression(&sim);
     assert!((share - 1.0).abs() < 0.01, "walls carry {share} M g");
     assert!(near.abs() < 0.01, "near-wall density error {near}");
     assert!(rms < 0.05, "rms speed {rms} m/s");
     assert!(mean_c < 0.001, "mean compression {mean_c}");
+    judged
 }
 
 /// The tank's bulk pressure, fitted in height and extrapolated to the floor, is rho0 g H
 /// within 5 %.
 fn tank_is_hydrostatic(boundary: &str) {
-    let (sim, _) = dfsph_tank(boundary);
-    let (floor, _, _) = judge_tank(&sim);
+    let (sim, _) = dfsph_tank(boundary, "poly6");
+    let Judged { floor, .. } = judge_tank(&sim);
     assert!(
         (floor - 1.0).abs() < 0.05,
         "bottom pressure {floor} rho0 g H"
@@ -196,6 +219,26 @@ fn dfsph_tank_with_reconstructed_walls_is_hydrostatic() {
 #[test]
 fn dfsph_tank_with_boundary_particles_is_held_and_at_rest() {
     tank_is_held_and_at_rest("particles");
+}
+
+/// With the cubic spline (docs/method.md (M19)) and boundary particles the tank meets issue
+/// 13's near-wall targets as well: the density within h of a wall is rho0 within 0.1 % on
+/// average and 1 % at most (SPlisHSPlasH's DFSPH: up to 6-27 % in its tank), and the water is
+/// at rest within 0.01 m/s (poly6: 0.02 m/s, its bulk paired).
+#[test]
+fn dfsph_cubic_spline_tank_with_boundary_particles_meets_the_near_wall_targets() {
+    let Judged {
+        near,
+        near_max,
+        rms,
+        ..
+    } = tank_is_held_and_at_rest_with("particles", "cubic_spline");
+    assert!(near.abs() < 0.001, "near-wall mean density error {near}");
+    assert!(
+        near_max < 0.01,
+        "near-wall largest density error {near_max}"
+    );
+    assert!(rms < 0.01, "rms speed {rms} m/s");
 }
 
 #[test]

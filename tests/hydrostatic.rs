@@ -22,12 +22,23 @@ const W: f32 = 0.32;
 /// the whole scene along the diagonal. Returns the simulation and the free-surface height above
 /// the floor (mean height of the top layer + r).
 fn settled_tank(solver: SolverKind, offset: f32) -> (Simulation, f32) {
+    settled_tank_with(solver, "poly6", offset)
+}
+
+/// The same with the density kernel `kernel` (`[simulation] density_kernel`).
+fn settled_tank_with(solver: SolverKind, kernel: &str, offset: f32) -> (Simulation, f32) {
     let (lo, top, fill) = (offset, W + offset, 0.2 + offset);
+    let solver_key = match solver {
+        SolverKind::Wcsph => "wcsph",
+        SolverKind::Dfsph => "dfsph",
+    };
     let toml = format!(
         r#"
         [simulation]
         particle_radius = {R}
         gravity = [0.0, 0.0, -9.81]
+        solver = "{solver_key}"
+        density_kernel = "{kernel}"
         [fluid]
         viscosity = 0.05
         artificial_viscosity = 0.1
@@ -190,7 +201,10 @@ both_solvers!(
 /// "The paired bulk"), while a paired bulk has each particle's partner at the separation's
 /// 1.25 r = 0.63 x 2r. The bound lies between the two.
 fn assert_bulk_is_not_paired(solver: SolverKind) {
-    let (sim, surface) = settled_tank(solver, 0.0);
+    assert_not_paired(settled_tank(solver, 0.0));
+}
+
+fn assert_not_paired((sim, surface): (Simulation, f32)) {
     let p = &sim.solver.particles.pos;
     let (h, spacing) = (sim.solver.params.h, 2.0 * sim.solver.params.radius);
     let bulk: Vec<usize> = (0..p.len())
@@ -219,9 +233,15 @@ fn assert_bulk_is_not_paired(solver: SolverKind) {
 both_solvers!(
     assert_bulk_is_not_paired,
     hydrostatic_tank_bulk_is_not_paired,
-    #[ignore = "fails with DFSPH: mean nearest neighbour 0.613 x 2r, every bulk particle paired at the separation's 1.25 r (poly6 pairs, the cubic spline does not); see docs/dfsph.md"]
+    #[ignore = "fails with DFSPH: mean nearest neighbour 0.613 x 2r, every bulk particle paired at the separation's 1.25 r (poly6 pairs, the cubic spline does not: the next test); see docs/dfsph.md"]
     hydrostatic_tank_bulk_is_not_paired_dfsph,
 );
+
+/// DFSPH on the cubic spline (docs/method.md (M19)) does not pair its bulk.
+#[test]
+fn hydrostatic_tank_bulk_is_not_paired_dfsph_cubic_spline() {
+    assert_not_paired(settled_tank_with(SolverKind::Dfsph, "cubic_spline", 0.0));
+}
 
 /// Least-squares p = a z + b over the bulk (away from side walls, floor and surface):
 /// returns (dp/dz, p at the floor).

@@ -4,8 +4,9 @@
 //! shared equally so that momentum is kept (the change only removes kinetic energy).
 //!
 //! Why: the constant-density constraint is one scalar per particle, which a paired arrangement
-//! meets as well as a lattice, and both DFSPH solves use the poly6 gradient, which fades as
-//! r -> 0 (it peaks at 0.45 h = 1.8 r): nothing in the solves holds two close particles apart,
+//! meets as well as a lattice, and both DFSPH solves use the density kernel's gradient, which
+//! fades as r -> 0 (poly6's peaks at 0.45 h = 1.8 r, the cubic spline's at h / 3): nothing in
+//! the solves holds two close particles apart,
 //! and a coincident pair, which its neighbours count twice, makes the Jacobi step oscillate.
 
 use glam::Vec3A;

@@ -3,7 +3,7 @@
 //! A step (the order of SPlisHSPlasH's DFSPH, one neighbour search per step):
 //!
 //! 1. neighbour search and wall query;
-//! 2. densities rho_i = sum_j m W_poly6 + sum_walls F (fluid + the walls' density weights),
+//! 2. densities rho_i = sum_j m W + sum_walls F (fluid + the walls' density weights, W poly6 or the cubic spline (M19)),
 //!    the step's pair list and the factor alpha_i (below);
 //! 3. the divergence-free solve, warm-started: velocities are corrected until the mean
 //!    Drho/Dt (where positive) is below `max_divergence_error` rho0 / dt;
@@ -12,8 +12,9 @@
 //! 5. the CFL step dt = cfl 2r / max |v + a dt_prev| ([`crate::sph::time_step::cfl_time_step`]),
 //!    v* = v + dt a;
 //! 6. pairs that would end the step closer than 1.25 r are put back to that distance and
-//!    lose their approach velocity ([`super::close_pairs`]: the poly6 gradient of both solves
-//!    fades as r -> 0 and holds no pair apart); the solve below sees the shift as a velocity;
+//!    lose their approach velocity ([`super::close_pairs`]: the density kernel's gradient in
+//!    both solves fades as r -> 0 and holds no pair apart); the solve below sees the shift as
+//!    a velocity;
 //! 7. the constant-density solve, warm-started: velocities are corrected until the mean
 //!    predicted compression rho* + C - rho0 (where positive) is below `max_density_error`
 //!    rho0, C the reconstructed walls' contact weight (docs/method.md (M18)), which holds the
@@ -22,7 +23,7 @@
 //!    the walls).
 //!
 //! **Operators.** The constraint is the density sum itself, so both solves use its exact
-//! gradient: the poly6 gradient between particles and the walls' grad F_i (the blended (M6)
+//! gradient: the density kernel's between particles and the walls' grad F_i (the blended (M6)
 //! or exact (M16) gradient of a reconstructed wall with its contact weight's, rho0 sum_b V_b
 //! grad W of a particle wall). With
 //! kappa_i = p_i / rho_i^2 the pressure acceleration is
@@ -127,7 +128,12 @@ impl Dfsph {
     fn densities_and_factors(&mut self, particles: &mut Particles, ctx: &StepContext) {
         let n = particles.len();
         let walls = ctx.wall_contexts();
-        let (k, mass, rho0) = (ctx.kernels, ctx.params.mass, ctx.params.rho0);
+        let (k, kind, mass, rho0) = (
+            ctx.kernels,
+            ctx.params.density_kernel,
+            ctx.params.mass,
+            ctx.params.rho0,
+        );
         let Particles { pos, rho, .. } = particles;
         let pos = &*pos;
         self.alpha.resize(n, 0.0);
@@ -158,7 +164,8 @@ impl Dfsph {
                             neighbours += 1.0;
                         }
                         // SPEC eq. 5 with the walls' weights, the fluid's from the pairs `of` found
-                        let fluid = mass * block.candidate_sum(i, scratch, |r2| k.poly6.w_r2(r2));
+                        let fluid =
+                            mass * block.candidate_sum(i, scratch, |r2| k.density_w_r2(kind, r2));
                         let mut r = fluid;
                         // (M3) is WCSPH's; DFSPH's operators are exact gradients
                         let mut moment = 0.0;
@@ -566,7 +573,8 @@ fn pair_geometry<'a>(pos: &'a [Vec3A], ctx: &StepContext<'a>) -> PairGeometry<'a
         pos,
         grid: ctx.grid,
         h: ctx.params.h,
-        poly6: ctx.kernels.poly6,
+        kernels: *ctx.kernels,
+        kernel: ctx.params.density_kernel,
         mass: ctx.params.mass,
     }
 }

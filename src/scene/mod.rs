@@ -12,6 +12,7 @@ mod validate;
 use crate::boundary::{BoundaryMethod, Slip};
 use crate::output::series::{FrameFormat, SeriesOptions};
 use crate::output::up_axis::UpAxis;
+use crate::sph::kernels::DensityKernel;
 use crate::sph::params::{PressureTerms, SolverKind, WallDensity};
 
 /// A number, or the string "auto" (the default) meaning "derive it from the scene".
@@ -83,6 +84,9 @@ pub struct SimulationSpec {
     /// How a particle samples the walls' density: blended over the voxel grid, or SPEC's
     /// nearest voxel's plane alone.
     pub wall_density: WallDensity,
+    /// The kernel of the density sums and the walls' density weights: poly6, or (DFSPH only)
+    /// the cubic spline (docs/method.md (M19)).
+    pub density_kernel: DensityKernel,
     /// Particles leaving this box are removed; auto = everything in the scene, grown by half
     /// its size on every side.
     pub domain: Option<BoxSpec>,
@@ -107,6 +111,7 @@ impl Default for SimulationSpec {
             pair_cache_mb: Auto::Auto,
             wall_gap: Auto::Auto,
             wall_density: WallDensity::Exact,
+            density_kernel: DensityKernel::Poly6,
             domain: None,
         }
     }
@@ -477,6 +482,28 @@ mod tests {
         ))
         .unwrap_err();
         assert!(e.contains("blend") && e.contains("line 5"), "{e}");
+    }
+
+    #[test]
+    fn density_kernel_is_read_and_refused_without_dfsph() {
+        let text = |solver: &str| {
+            format!(
+                "{MINIMAL}[simulation]\nsolver = \"{solver}\"\ndensity_kernel = \"cubic_spline\"\n"
+            )
+        };
+        let s = Scene::from_toml(&text("dfsph")).unwrap();
+        assert_eq!(s.simulation.density_kernel, DensityKernel::CubicSpline);
+        s.validate().unwrap();
+        let e = Scene::from_toml(&text("wcsph"))
+            .unwrap()
+            .validate()
+            .unwrap_err();
+        assert!(e.contains("density_kernel") && e.contains("dfsph"), "{e}");
+        let e = Scene::from_toml(&format!(
+            "{MINIMAL}[simulation]\ndensity_kernel = \"cubic\"\n"
+        ))
+        .unwrap_err();
+        assert!(e.contains("cubic") && e.contains("line 5"), "{e}");
     }
 
     #[test]

@@ -46,6 +46,9 @@ impl Scene {
                 s.min_iterations, s.max_iterations
             ));
         }
+        if s.density_kernel == DensityKernel::CubicSpline && s.solver != SolverKind::Dfsph {
+            return Err("simulation.density_kernel = \"cubic_spline\" needs simulation.solver = \"dfsph\" (WCSPH's pressure force and particle walls are built on poly6)".into());
+        }
         if let Auto::Value(g) = s.wall_gap {
             positive("simulation.wall_gap", g)?;
             // the guard and the start lattice look for wall planes within the kernel support

@@ -6,6 +6,7 @@
 use std::f32::consts::PI;
 
 use glam::Vec4;
+use serde::{Deserialize, Serialize};
 
 /// poly6, used for density: W(r) = 315 / (64 pi h^9) (h^2 - r^2)^3.
 #[derive(Clone, Copy, Debug)]
@@ -122,11 +123,80 @@ impl ViscosityLaplacian {
     }
 }
 
-/// The three kernels for one support radius.
+/// The cubic spline (Monaghan's M4, support h), DFSPH's density kernel (docs/method.md (M19)):
+/// W(q) = 8 / (pi h^3) (1 - 6 q^2 + 6 q^3) for q = r / h <= 1/2, 16 / (pi h^3) (1 - q)^3 to 1.
+/// Unlike poly6, a DFSPH constraint on its density sum does not pair the particles.
+#[derive(Clone, Copy, Debug)]
+pub struct CubicSpline {
+    h: f32,
+    h2: f32,
+    norm: f32,
+}
+
+impl CubicSpline {
+    pub fn new(h: f32) -> Self {
+        Self {
+            h,
+            h2: h * h,
+            norm: 8.0 / (PI * h * h * h),
+        }
+    }
+
+    /// W as a function of the squared distance.
+    #[inline(always)]
+    pub fn w_r2(&self, r2: f32) -> f32 {
+        if r2 >= self.h2 {
+            return 0.0;
+        }
+        let q = r2.sqrt() / self.h;
+        if q <= 0.5 {
+            self.norm * (1.0 + 6.0 * q * q * (q - 1.0))
+        } else {
+            let x = 1.0 - q;
+            2.0 * self.norm * x * x * x
+        }
+    }
+
+    /// |grad W| / r as a function of r^2: grad W(r_vec) = -grad_over_r(r^2) r_vec, finite at 0.
+    #[inline(always)]
+    pub fn grad_over_r(&self, r2: f32) -> f32 {
+        if r2 >= self.h2 {
+            return 0.0;
+        }
+        let q = r2.sqrt() / self.h;
+        if q <= 0.5 {
+            self.norm * (12.0 - 18.0 * q) / self.h2
+        } else {
+            let x = 1.0 - q;
+            6.0 * self.norm * x * x / (self.h2 * q)
+        }
+    }
+}
+
+/// Which kernel the density sums use, and so the walls' density weights with it
+/// (`[simulation] density_kernel`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum DensityKernel {
+    /// poly6: WCSPH's, and DFSPH's default.
+    #[default]
+    #[value(help = "poly6 (the default)")]
+    Poly6,
+    /// The cubic spline, for DFSPH only: its constraint on a poly6 sum pairs the particles,
+    /// on the cubic spline's it does not (docs/method.md (M19)).
+    #[value(
+        name = "cubic_spline",
+        help = "the cubic spline (DFSPH only; docs/method.md (M19))"
+    )]
+    CubicSpline,
+}
+
+/// The kernels for one support radius.
 #[derive(Clone, Copy, Debug)]
 pub struct Kernels {
     pub h: f32,
     pub poly6: Poly6,
+    pub cubic: CubicSpline,
     pub spiky: SpikyGrad,
     pub visc: ViscosityLaplacian,
 }
@@ -136,8 +206,27 @@ impl Kernels {
         Self {
             h,
             poly6: Poly6::new(h),
+            cubic: CubicSpline::new(h),
             spiky: SpikyGrad::new(h),
             visc: ViscosityLaplacian::new(h),
+        }
+    }
+
+    /// W of the density kernel `kind` at squared distance r2.
+    #[inline(always)]
+    pub fn density_w_r2(&self, kind: DensityKernel, r2: f32) -> f32 {
+        match kind {
+            DensityKernel::Poly6 => self.poly6.w_r2(r2),
+            DensityKernel::CubicSpline => self.cubic.w_r2(r2),
+        }
+    }
+
+    /// |grad W| / r of the density kernel `kind` at squared distance r2.
+    #[inline(always)]
+    pub fn density_grad_over_r(&self, kind: DensityKernel, r2: f32) -> f32 {
+        match kind {
+            DensityKernel::Poly6 => self.poly6.grad_over_r(r2),
+            DensityKernel::CubicSpline => self.cubic.grad_over_r(r2),
         }
     }
 }

@@ -3,6 +3,8 @@
 use glam::Vec3A;
 use serde::Deserialize;
 
+use super::kernels::DensityKernel;
+
 /// Which pair of pressure terms the solver uses (`[fluid] pressure_terms`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -131,6 +133,8 @@ pub struct Params {
     pub artificial_viscosity: f32,
     pub pressure_terms: PressureTerms,
     pub wall_density: WallDensity,
+    /// The kernel of the density sums and the walls' density weights.
+    pub density_kernel: DensityKernel,
     /// A reconstructed wall adds its contact weight to the density (docs/method.md (M18)); set
     /// for DFSPH, whose density constraint needs it to hold the wall layer.
     pub wall_contact: bool,
@@ -155,6 +159,7 @@ pub(crate) fn test_params(h: f32) -> Params {
         artificial_viscosity: 0.02,
         pressure_terms: PressureTerms::Consistent,
         wall_density: WallDensity::Exact,
+        density_kernel: DensityKernel::Poly6,
         wall_contact: false,
         dfsph: DfsphParams::default(),
     }
