@@ -142,34 +142,38 @@ impl CubicSpline {
         }
     }
 
-    /// W as a function of the squared distance.
+    /// `inner(q)` for q = r / h <= 1/2, `outer(1 - q, q)` up to 1, 0 beyond: the two pieces.
     #[inline(always)]
-    pub fn w_r2(&self, r2: f32) -> f32 {
+    fn pieces(&self, r2: f32, inner: impl Fn(f32) -> f32, outer: impl Fn(f32, f32) -> f32) -> f32 {
         if r2 >= self.h2 {
             return 0.0;
         }
         let q = r2.sqrt() / self.h;
         if q <= 0.5 {
-            self.norm * (1.0 + 6.0 * q * q * (q - 1.0))
+            inner(q)
         } else {
-            let x = 1.0 - q;
-            2.0 * self.norm * x * x * x
+            outer(1.0 - q, q)
         }
+    }
+
+    /// W as a function of the squared distance.
+    #[inline(always)]
+    pub fn w_r2(&self, r2: f32) -> f32 {
+        self.pieces(
+            r2,
+            |q| self.norm * (1.0 + 6.0 * q * q * (q - 1.0)),
+            |x, _| 2.0 * self.norm * x * x * x,
+        )
     }
 
     /// |grad W| / r as a function of r^2: grad W(r_vec) = -grad_over_r(r^2) r_vec, finite at 0.
     #[inline(always)]
     pub fn grad_over_r(&self, r2: f32) -> f32 {
-        if r2 >= self.h2 {
-            return 0.0;
-        }
-        let q = r2.sqrt() / self.h;
-        if q <= 0.5 {
-            self.norm * (12.0 - 18.0 * q) / self.h2
-        } else {
-            let x = 1.0 - q;
-            6.0 * self.norm * x * x / (self.h2 * q)
-        }
+        self.pieces(
+            r2,
+            |q| self.norm * (12.0 - 18.0 * q) / self.h2,
+            |x, q| 6.0 * self.norm * x * x / (self.h2 * q),
+        )
     }
 }
 
