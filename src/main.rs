@@ -104,9 +104,10 @@ enum Command {
         /// With --time-to-solution: CFL number (default: the solver's, docs/scene.md).
         #[arg(long)]
         cfl: Option<f64>,
-        /// With --time-to-solution: the density kernel ([simulation] density_kernel).
-        #[arg(long, value_enum, default_value = "poly6")]
-        density_kernel: DensityKernel,
+        /// With --time-to-solution: the density kernel ([simulation] density_kernel; default
+        /// poly6).
+        #[arg(long, value_enum, requires = "time_to_solution")]
+        density_kernel: Option<DensityKernel>,
     },
     /// Draw PNG pictures of a run's frames: DIR/render/<view>_NNNNN.png (default: the last frame).
     Render {
@@ -201,7 +202,7 @@ fn real_main() -> Result<ExitCode> {
                 let options = TimeToSolutionOptions {
                     particles,
                     solver: solver.unwrap_or(SolverKind::Dfsph),
-                    density_kernel,
+                    density_kernel: density_kernel.unwrap_or_default(),
                     duration,
                     cfl,
                     pair_cache_mb,

@@ -140,8 +140,8 @@ impl TimeToSolutionReport {
     /// Human-readable lines for the terminal.
     pub fn print(&self) {
         println!(
-            "dam break, time to solution: {} particles, r = {:.4} m, {} ({:?} density kernel), {:.2} s simulated, {} threads",
-            self.particles, self.particle_radius, self.solver, self.density_kernel, self.duration, self.threads
+            "dam break, time to solution: {} particles, r = {:.4} m, {} ({} density kernel), {:.2} s simulated, {} threads",
+            self.particles, self.particle_radius, self.solver, self.density_kernel.name(), self.duration, self.threads
         );
         println!(
             "{:.1} s wall ({:.1} s CPU), {} steps, mean iterations {:.2} (density) / {:.2} (divergence)",

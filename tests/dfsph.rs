@@ -52,10 +52,11 @@ fn run_verbose(sim: &mut Simulation, t_end: f64, every: f64) {
     }
 }
 
-/// The 0.32 m tank of tests/hydrostatic.rs, 0.2 m deep (2,560 particles), with DFSPH and
-/// `boundary` walls and the density kernel `kernel`, settled for 1.5 s and then run to 2 s. Returns the simulation and the
-/// share of the column's weight M g that the walls' pressure terms carry (the mean over the last
-/// 0.5 s of the upward wall force, `Solver::wall_forces`, from the reported pressure).
+/// The 0.32 m tank of tests/hydrostatic.rs, 0.2 m deep (2,560 particles), with DFSPH,
+/// `boundary` walls and the density kernel `kernel`, settled for 1.5 s and then run to 2 s.
+/// Returns the simulation and the share of the column's weight M g that the walls' pressure
+/// terms carry (the mean over the last 0.5 s of the upward wall force, `Solver::wall_forces`,
+/// from the reported pressure).
 fn dfsph_tank(boundary: &str, kernel: &str) -> (Simulation, f64) {
     let toml = format!(
         r#"
@@ -224,7 +225,7 @@ fn dfsph_tank_with_boundary_particles_is_held_and_at_rest() {
 /// With the cubic spline (docs/method.md (M19)) and boundary particles the tank meets issue
 /// 13's near-wall targets as well: the density within h of a wall is rho0 within 0.1 % on
 /// average and 1 % at most (SPlisHSPlasH's DFSPH: up to 6-27 % in its tank), and the water is
-/// at rest within 0.01 m/s (poly6: 0.02 m/s, its bulk paired).
+/// at rest within 0.01 m/s (poly6: 0.0235 m/s, its bulk paired).
 #[test]
 fn dfsph_cubic_spline_tank_with_boundary_particles_meets_the_near_wall_targets() {
     let Judged {

@@ -28,10 +28,7 @@ fn settled_tank(solver: SolverKind, offset: f32) -> (Simulation, f32) {
 /// The same with the density kernel `kernel` (`[simulation] density_kernel`).
 fn settled_tank_with(solver: SolverKind, kernel: &str, offset: f32) -> (Simulation, f32) {
     let (lo, top, fill) = (offset, W + offset, 0.2 + offset);
-    let solver_key = match solver {
-        SolverKind::Wcsph => "wcsph",
-        SolverKind::Dfsph => "dfsph",
-    };
+    let solver_key = solver.name();
     let toml = format!(
         r#"
         [simulation]

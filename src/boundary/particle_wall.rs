@@ -197,7 +197,8 @@ impl ParticleWall {
             let vol = self.volume[b];
             a += r_vec
                 * if consistent {
-                    // -(p_i/rho_i^2) m_b grad W, m_b = rho0 V_b, grad W = -g(r) r_vec (the volumes' kernel)
+                    // -(p_i/rho_i^2) m_b grad W, m_b = rho0 V_b, grad W = -g(r) r_vec, W the
+                    // volumes' kernel
                     p / (rho * rho)
                         * params.rho0
                         * vol

@@ -3,8 +3,8 @@
 //! A step (the order of SPlisHSPlasH's DFSPH, one neighbour search per step):
 //!
 //! 1. neighbour search and wall query;
-//! 2. densities rho_i = sum_j m W + sum_walls F (fluid + the walls' density weights, W poly6 or the cubic spline (M19)),
-//!    the step's pair list and the factor alpha_i (below);
+//! 2. densities rho_i = sum_j m W + sum_walls F (fluid + the walls' density weights; W poly6
+//!    or the cubic spline, (M19)), the step's pair list and the factor alpha_i (below);
 //! 3. the divergence-free solve, warm-started: velocities are corrected until the mean
 //!    Drho/Dt (where positive) is below `max_divergence_error` rho0 / dt;
 //! 4. the non-pressure accelerations: SPEC eq. 7 viscosity and (M10) artificial viscosity as

@@ -195,6 +195,16 @@ pub enum DensityKernel {
     CubicSpline,
 }
 
+impl DensityKernel {
+    /// The scene-file name of the kernel.
+    pub fn name(self) -> &'static str {
+        match self {
+            DensityKernel::Poly6 => "poly6",
+            DensityKernel::CubicSpline => "cubic_spline",
+        }
+    }
+}
+
 /// The kernels for one support radius.
 #[derive(Clone, Copy, Debug)]
 pub struct Kernels {
