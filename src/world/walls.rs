@@ -9,8 +9,8 @@ use crate::boundary::particle_wall::ParticleWall;
 use crate::boundary::polygon_wall::PolygonWall;
 use crate::boundary::{BoundaryMethod, BoundaryModel, Wall};
 use crate::motion::{rotation_from_deg, Keyframe, Motion};
-use crate::scene::{KindSpec, MotionSpec, Scene, WallSpec};
-use crate::sph::kernels::{DensityKernel, Kernels};
+use crate::scene::{KindSpec, MotionSpec, Scene, SimulationSpec, WallSpec};
+use crate::sph::kernels::Kernels;
 use crate::sph::params::WallDensity;
 use crate::sph::resolution::Resolution;
 use crate::wall::solid_union::{unite, UnionWall, WallSolid};
@@ -51,10 +51,7 @@ pub fn place_walls(
 /// The walls of `placed` (from [`place_walls`] of the same scene) with their discrete
 /// boundaries and boundary models.
 pub fn build_walls(scene: &Scene, placed: Vec<PlacedWall>, res: &Resolution) -> Result<Vec<Wall>> {
-    let density = (
-        scene.simulation.wall_density,
-        scene.simulation.density_kernel,
-    );
+    let sim = &scene.simulation;
     let boundaries = scene
         .wall
         .iter()
@@ -71,7 +68,7 @@ pub fn build_walls(scene: &Scene, placed: Vec<PlacedWall>, res: &Resolution) -> 
         .zip(&boundaries)
         .map(|(w, b)| {
             let joins = w.boundary == BoundaryMethod::Reconstructed
-                && density.0 == WallDensity::Exact
+                && sim.wall_density == WallDensity::Exact
                 && b.kind() != WallKind::Shell;
             joins.then(|| UnionWall {
                 mesh: b.mesh(),
@@ -85,7 +82,7 @@ pub fn build_walls(scene: &Scene, placed: Vec<PlacedWall>, res: &Resolution) -> 
         .iter()
         .zip(placed)
         .zip(boundaries.into_iter().zip(solids))
-        .map(|((w, p), (b, solid))| build_wall(w, p, b, solid, res, density))
+        .map(|((w, p), (b, solid))| build_wall(w, p, b, solid, res, sim))
         .collect()
 }
 
@@ -143,19 +140,19 @@ fn build_wall(
     boundary: DiscreteBoundary,
     solid: WallSolid,
     res: &Resolution,
-    (density, kernel): (WallDensity, DensityKernel),
+    sim: &SimulationSpec,
 ) -> Result<Wall> {
     let PlacedWall { label, mesh, .. } = placed;
     let model: Box<dyn BoundaryModel> = match w.boundary {
         BoundaryMethod::Reconstructed => {
-            Box::new(PolygonWall::new(&boundary, res.h, density, solid))
+            Box::new(PolygonWall::new(&boundary, res.h, sim.wall_density, solid))
         }
         // Boundary particles at spacing r, half the fluid's (Akinci et al. 2012).
         BoundaryMethod::Particles => Box::new(ParticleWall::sample(
             &mesh,
             res.radius,
             &Kernels::new(res.h as f32),
-            kernel,
+            sim.density_kernel,
         )),
     };
     let motion = w.motion.as_ref().map_or(Motion::Static, make_motion);
