@@ -1,0 +1,142 @@
+//! The frames a run writes do not disturb it (docs/method.md (M21)): `polywall run` cuts the
+//! step before each frame to land on it, and DFSPH's tank at rest, seen at its frames, is at
+//! rest (the fluid's centre of mass does not move: its mean velocity is zero) and hydrostatic
+//! (the bulk's pressure gradient is -rho0 g).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use polywall::output::frames::read_frame;
+
+const W: f32 = 0.32;
+const H: f32 = 0.04;
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("polywall-frames-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// The frames of `out` written at `t_from` s or later.
+fn frames_from(out: &Path, t_from: f64) -> Vec<polywall::output::frames::Frame> {
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(out.join("frames"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ply"))
+        .collect();
+    paths.sort();
+    paths
+        .iter()
+        .map(|p| read_frame(p).unwrap())
+        .filter(|f| f.time >= t_from - 1e-6)
+        .collect()
+}
+
+/// The least-squares slope of p over height in the bulk (more than h from the walls and the
+/// free surface).
+fn bulk_pressure_gradient(frame: &polywall::output::frames::Frame) -> f64 {
+    let zmax = frame
+        .particles
+        .iter()
+        .map(|p| p.pos[2])
+        .fold(f32::MIN, f32::max);
+    let (mut n, mut sz, mut szz, mut sp, mut szp) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
+    for p in &frame.particles {
+        let [x, y, z] = p.pos;
+        let side = x.min(y).min(W - x).min(W - y);
+        if side > H && z > H && z < zmax - H {
+            let (z, pr) = (z as f64, p.p as f64);
+            (n, sz, szz, sp, szp) = (n + 1.0, sz + z, szz + z * z, sp + pr, szp + z * pr);
+        }
+    }
+    (n * szp - sz * sp) / (n * szz - sz * sz)
+}
+
+/// The 0.32 m tank of tests/dfsph.rs (DFSPH, 2,560 particles) run by `polywall run` at
+/// `frame_rate` frames a second: from 2 s on, the fluid's mean vertical velocity in every frame
+/// is below 5 mm/s and the bulk's pressure gradient, averaged over the frames, is within 10 %
+/// of -rho0 g.
+fn tank_frames_are_at_rest_and_hydrostatic(frame_rate: f64) {
+    let dir = temp(&format!("dfsph-tank-{frame_rate}"));
+    let scene = dir.join("scene.toml");
+    std::fs::write(
+        &scene,
+        format!(
+            r#"
+            [simulation]
+            particle_radius = 0.01
+            solver = "dfsph"
+            duration = 2.5
+            frame_rate = {frame_rate}
+            [fluid]
+            viscosity = 0.05
+            artificial_viscosity = 0.1
+            [[fluid_block]]
+            min = [0.0, 0.0, 0.0]
+            max = [{W}, {W}, 0.2]
+            [[wall]]
+            box = {{ min = [0.0, 0.0, 0.0], max = [{W}, {W}, 0.3] }}
+            "#
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let status = Command::new(env!("CARGO_BIN_EXE_polywall"))
+        .args([
+            "run",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .arg("--quiet")
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let frames = frames_from(&out, 2.0);
+    assert!(frames.len() as f64 >= frame_rate / 2.0);
+    let (mut gradient, mut mean_vz) = (0.0, 0.0);
+    for f in &frames {
+        let n = f.particles.len() as f64;
+        let vz = f.particles.iter().map(|p| p.vel[2] as f64).sum::<f64>() / n;
+        let g = bulk_pressure_gradient(f);
+        println!("t {:.3}: mean vz {vz:+.4} m/s, dp/dz {g:.0} Pa/m", f.time);
+        assert!(vz.abs() < 0.01, "mean vz {vz} m/s at {} s", f.time);
+        gradient += g / frames.len() as f64;
+        mean_vz += vz / frames.len() as f64;
+    }
+    let rho0_g = 1000.0 * 9.81;
+    println!(
+        "over the frames: mean vz {mean_vz:+.5} m/s, dp/dz {gradient:.0} Pa/m = {:.3} of -rho0 g",
+        -gradient / rho0_g
+    );
+    assert!(mean_vz.abs() < 0.002, "mean vz {mean_vz} m/s");
+    assert!(
+        (-gradient / rho0_g - 1.0).abs() < 0.1,
+        "dp/dz {gradient} Pa/m"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// 20 frames a second, ten steps of the 5 ms cap each: before the landing step (M21) every
+/// frame came after a step of about 1e-9 s (the rounding of the ten steps) that gave the fluid
+/// a full step's pressure impulse, and the frames read +0.031 m/s and 0.73 of -rho0 g.
+#[test]
+fn dfsph_frames_landed_by_whole_steps_show_the_tank_at_rest() {
+    tank_frames_are_at_rest_and_hydrostatic(20.0);
+}
+
+/// 30 frames a second: the step before each frame is cut to a third of the 5 ms cap; before
+/// (M21) its density solve gave it a full step's impulse against a third of the weight's.
+#[test]
+fn dfsph_frames_landed_by_cut_steps_show_the_tank_at_rest() {
+    tank_frames_are_at_rest_and_hydrostatic(30.0);
+}
+
+/// 19.9 frames a second: ten steps of the 5 ms cap would leave 0.25 ms, a twentieth of a step,
+/// to the frame; (M21) lands it by two half steps instead (a cut below an eighth of the rule
+/// solves at eight rules, whose kick read +0.007 m/s).
+#[test]
+fn dfsph_frames_a_sliver_past_whole_steps_show_the_tank_at_rest() {
+    tank_frames_are_at_rest_and_hydrostatic(19.9);
+}
