@@ -136,18 +136,32 @@ fn inside_mountain(mountain: &[[DVec3; 3]], p: DVec3) -> bool {
     crossings % 2 == 1
 }
 
-/// The most particles inside the closed mountain in any frame of the run in `dir`.
+/// The most particles inside the closed mountain in any frame of the run in `dir` that were
+/// never below its rim (z < 0) in an earlier frame. The mountain is an open shell over the
+/// catching tank's floor (5 cm below the rim): water that falls off the roof may splash back
+/// under the rim into the space beneath the roof without passing through the shell, but water
+/// that is in that space without having been below the rim has crossed the roof.
 fn most_inside_mountain(dir: &Path, frames: usize) -> usize {
     let mountain = closed_mountain();
+    let mut below_rim = std::collections::HashSet::new();
     (0..frames)
         .map(|f| {
             let path = dir.join(format!("frames/frame_{f:05}.ply"));
             let frame = polywall::output::frames::read_frame(&path).unwrap();
-            frame
+            let inside = frame
                 .particles
                 .iter()
+                .filter(|p| !below_rim.contains(&p.id))
                 .filter(|p| inside_mountain(&mountain, DVec3::from_array(p.pos.map(f64::from))))
-                .count()
+                .count();
+            below_rim.extend(
+                frame
+                    .particles
+                    .iter()
+                    .filter(|p| p.pos[2] < 0.0)
+                    .map(|p| p.id),
+            );
+            inside
         })
         .max()
         .unwrap_or(0)
@@ -178,9 +192,10 @@ fn mountain_segment_test_knows_inside_from_outside() {
 /// each face within 15 % of its expected share (measured: +x 0.169, -x 0.162, +y 0.335,
 /// -y 0.334 against 0.16, 0.16, 0.34, 0.34, at most 5.6 % off). No particle of either model
 /// is inside the tank's walls (the summary's winding-number count) or inside the mountain
-/// (the segment test above, every frame of 10 ms). The reconstructed wall's guard acted
-/// (measured: 863,714 plane pushes, no crossing); the particle walls have no planes, and their
-/// crossing test never had to act (0 crossings: their forces alone kept the water out).
+/// (the segment test above, every frame of 10 ms, for water that was never below the rim;
+/// DFSPH splashes some back under the rim). The reconstructed wall's guard acted (measured:
+/// 863,714 plane pushes, no crossing); the particle walls have no planes, and their crossing
+/// test never had to act (0 crossings: their forces alone kept the water out).
 fn mountain_drop(solver: SolverKind) {
     for model in BoundaryMethod::BOTH {
         let dir = temp_dir("mountain", model, solver);
