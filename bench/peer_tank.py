@@ -4,10 +4,12 @@ polywall run of bench/peer_tank_dfsph.toml (z up, tank [0, 1]^3, r = 0.02):
     target/release/polywall run bench/peer_tank_dfsph.toml --out target/peer_tank --overwrite
     target/ci-venv/bin/python bench/peer_tank.py target/peer_tank
 
-Prints the settled surface, rms and largest speed, the density error near the walls (within
-h of the floor or a side), in the bulk and in the surface band, the lowest interior layer's
-pressure against rho0 g depth, the bulk fit of p(z), the smallest gaps to the walls and the
-bulk's packing."""
+Prints, for the last frame, the settled surface, rms and largest speed, the density error near
+the walls (within h of the floor or a side), in the bulk and in the surface band, the lowest
+interior layer's pressure against rho0 g depth, the bulk fit of p(z), the smallest gaps to the
+walls and the bulk's packing; then the mean and range of the main figures over the frames of
+the last 0.5 s (the peer's hydro_window: 11 snapshots over 2.5-3 s), since one frame's
+pressure and speed are those of one step."""
 import glob
 import os
 import sys
@@ -29,9 +31,14 @@ def read_ply(path):
     return np.frombuffer(data[end:], dtype=np.dtype(fields), count=n)
 
 
-def main(out_dir):
-    last = sorted(glob.glob(os.path.join(out_dir, "frames", "frame_*.ply")))[-1]
-    f = read_ply(last)
+def frame_time(path):
+    """The simulated time a frame's header records."""
+    head = open(path, "rb").read(4096).split(b"end_header")[0].decode()
+    return float(next(l.split()[-1] for l in head.splitlines() if l.startswith("comment polywall time")))
+
+
+def metrics(f):
+    """The peer's figures of one frame, by name."""
     x = np.stack([f["x"], f["y"], f["z"]], 1).astype(float)
     v = np.stack([f["vx"], f["vy"], f["vz"]], 1).astype(float)
     rho, p = f["rho"].astype(float), f["p"].astype(float)
@@ -43,21 +50,46 @@ def main(out_dir):
     bulk = ~near & ~band
     err = rho / RHO0 - 1
     speed = np.linalg.norm(v, axis=1)
-    print(f"{last}: {len(f)} particles, surface {surface:.4f} m")
-    print(f"rms speed {np.sqrt((speed ** 2).mean()):.4f} m/s, largest {speed.max():.3f} m/s")
-    for name, m in [("near walls", near), ("bulk", bulk), ("surface band", band)]:
-        print(f"density error {name}: mean {100 * err[m].mean():+.3f} %, "
-              f"max |e| {100 * np.abs(err[m]).max():.3f} % (n {m.sum()})")
+    m = {"particles": len(f), "surface": surface, "rms": np.sqrt((speed ** 2).mean()),
+         "largest": speed.max()}
+    for name, sel in [("near", near), ("bulk", bulk), ("band", band)]:
+        m[name + "_mean"], m[name + "_max"] = 100 * err[sel].mean(), 100 * np.abs(err[sel]).max()
+        m[name + "_n"] = sel.sum()
     bottom = (x[:, 2] < x[:, 2].min() + R) & (horiz > H)
-    depth = surface - x[bottom, 2].mean()
+    m["lowest"] = p[bottom].mean() / (RHO0 * G * (surface - x[bottom, 2].mean()))
     slope, intercept = np.polyfit(x[bulk, 2], p[bulk], 1)
-    print(f"lowest interior layer: p / rho0 g depth {p[bottom].mean() / (RHO0 * G * depth):.3f}")
-    print(f"bulk fit: dp/dz {slope:.0f} Pa/m (-rho0 g = {-RHO0 * G:.0f}), "
-          f"at the floor {intercept / (RHO0 * G * surface):.3f} rho0 g H")
-    print(f"smallest gap: floor {x[:, 2].min():.4f} m, sides {horiz.min():.4f} m")
-    nearest, within = packing(x, bulk)
-    print(f"bulk packing: mean nearest neighbour {nearest:.3f} x 2r, "
-          f"{within:.1f} neighbours within h (itself excluded)")
+    m["dpdz"], m["floor"] = slope, intercept / (RHO0 * G * surface)
+    m["gap_floor"], m["gap_side"] = x[:, 2].min(), horiz.min()
+    m["nearest"], m["within"] = packing(x, bulk)
+    return m
+
+
+def main(out_dir):
+    frames = sorted(glob.glob(os.path.join(out_dir, "frames", "frame_*.ply")))
+    last = frames[-1]
+    m = metrics(read_ply(last))
+    print(f"{last}: {m['particles']} particles, surface {m['surface']:.4f} m")
+    print(f"rms speed {m['rms']:.4f} m/s, largest {m['largest']:.3f} m/s")
+    for name, key in [("near walls", "near"), ("bulk", "bulk"), ("surface band", "band")]:
+        print(f"density error {name}: mean {m[key + '_mean']:+.3f} %, "
+              f"max |e| {m[key + '_max']:.3f} % (n {m[key + '_n']})")
+    print(f"lowest interior layer: p / rho0 g depth {m['lowest']:.3f}")
+    print(f"bulk fit: dp/dz {m['dpdz']:.0f} Pa/m (-rho0 g = {-RHO0 * G:.0f}), "
+          f"at the floor {m['floor']:.3f} rho0 g H")
+    print(f"smallest gap: floor {m['gap_floor']:.4f} m, sides {m['gap_side']:.4f} m")
+    print(f"bulk packing: mean nearest neighbour {m['nearest']:.3f} x 2r, "
+          f"{m['within']:.1f} neighbours within h (itself excluded)")
+    # the peer's hydro_window: the mean (and range) over the frames of the last 0.5 s
+    end = frame_time(last)
+    window = [metrics(read_ply(p)) for p in frames if frame_time(p) >= end - 0.5 - 1e-6]
+    print(f"over the last 0.5 s ({len(window)} frames), mean (least-largest):")
+    for key, label, fmt in [("rms", "rms speed, m/s", ".4f"), ("near_mean", "near-wall mean, %", "+.3f"),
+                            ("near_max", "near-wall max |e|, %", ".2f"),
+                            ("bulk_max", "bulk max |e|, %", ".3f"),
+                            ("lowest", "lowest layer / rho0 g depth", ".3f"),
+                            ("dpdz", "bulk dp/dz, Pa/m", ".0f"), ("floor", "bulk fit at the floor", ".3f")]:
+        vals = np.array([w[key] for w in window])
+        print(f"  {label}: {vals.mean():{fmt}} ({vals.min():{fmt}} - {vals.max():{fmt}})")
 
 
 def packing(x, sel):
