@@ -58,22 +58,9 @@ fn run_verbose(sim: &mut Simulation, t_end: f64, every: f64) {
 /// terms carry (the mean over the last 0.5 s of the upward wall force, `Solver::wall_forces`,
 /// from the reported pressure).
 fn dfsph_tank(boundary: &str, kernel: &str) -> (Simulation, f64) {
-    let toml = format!(
-        r#"
-        [simulation]
-        particle_radius = {R}
-        solver = "dfsph"
-        density_kernel = "{kernel}"
-        [fluid]
-        viscosity = 0.05
-        artificial_viscosity = 0.1
-        [[fluid_block]]
-        min = [0.0, 0.0, 0.0]
-        max = [{W}, {W}, 0.2]
-        [[wall]]
-        box = {{ min = [0.0, 0.0, 0.0], max = [{W}, {W}, 0.3] }}
-        boundary = "{boundary}"
-        "#
+    let toml = common::dfsph_tank_scene(
+        &format!("density_kernel = \"{kernel}\""),
+        &format!("boundary = \"{boundary}\""),
     );
     let mut sim = simulation(&toml, std::path::Path::new("."));
     run_verbose(&mut sim, 1.5, 0.25);

@@ -8,6 +8,8 @@ use std::process::Command;
 
 use polywall::output::frames::read_frame;
 
+mod common;
+
 const W: f32 = 0.32;
 const H: f32 = 0.04;
 
@@ -60,27 +62,8 @@ fn bulk_pressure_gradient(frame: &polywall::output::frames::Frame) -> f64 {
 fn tank_frames_are_at_rest_and_hydrostatic(frame_rate: f64) {
     let dir = temp(&format!("dfsph-tank-{frame_rate}"));
     let scene = dir.join("scene.toml");
-    std::fs::write(
-        &scene,
-        format!(
-            r#"
-            [simulation]
-            particle_radius = 0.01
-            solver = "dfsph"
-            duration = 2.5
-            frame_rate = {frame_rate}
-            [fluid]
-            viscosity = 0.05
-            artificial_viscosity = 0.1
-            [[fluid_block]]
-            min = [0.0, 0.0, 0.0]
-            max = [{W}, {W}, 0.2]
-            [[wall]]
-            box = {{ min = [0.0, 0.0, 0.0], max = [{W}, {W}, 0.3] }}
-            "#
-        ),
-    )
-    .unwrap();
+    let text = common::dfsph_tank_scene(&format!("duration = 2.5\nframe_rate = {frame_rate}"), "");
+    std::fs::write(&scene, text).unwrap();
     let out = dir.join("out");
     let status = Command::new(env!("CARGO_BIN_EXE_polywall"))
         .args([

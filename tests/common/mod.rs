@@ -32,6 +32,29 @@ macro_rules! both_solvers {
     };
 }
 
+/// The 0.32 m DFSPH tank of tests/dfsph.rs (r = 0.01 m, 2,560 particles filling it 0.2 m deep
+/// against its walls, viscosity 0.05 Pa s, artificial viscosity 0.1) as scene text, with
+/// `simulation` and `wall` added to those tables (TOML lines).
+pub fn dfsph_tank_scene(simulation: &str, wall: &str) -> String {
+    format!(
+        r#"
+        [simulation]
+        particle_radius = 0.01
+        solver = "dfsph"
+        {simulation}
+        [fluid]
+        viscosity = 0.05
+        artificial_viscosity = 0.1
+        [[fluid_block]]
+        min = [0.0, 0.0, 0.0]
+        max = [0.32, 0.32, 0.2]
+        [[wall]]
+        box = {{ min = [0.0, 0.0, 0.0], max = [0.32, 0.32, 0.3] }}
+        {wall}
+        "#
+    )
+}
+
 fn scene(toml: &str, base: &Path) -> Scene {
     let mut scene = Scene::from_toml(toml).expect("scene parses");
     scene.validate().expect("scene is valid");
