@@ -62,9 +62,8 @@ fn the_peer_tank_sloshes_at_the_standing_wave_period_and_decays_at_its_viscous_r
         (a + (t - mt) * (v.ln() - ml), b + (t - mt) * (t - mt))
     });
     let measured = -stl / stt;
-    println!(
-        "half period {spacing:.4} s (standing wave {half_period:.4} s); decay {measured:.4} / s (2 nu k^2 = {decay:.4} / s)"
-    );
+    println!("half period {spacing:.4} s (standing wave {half_period:.4} s)");
+    println!("decay {measured:.4} / s (2 nu k^2 = {decay:.4} / s)");
     assert!((spacing / half_period - 1.0).abs() < 0.05, "{spacing} s");
     assert!((measured / decay - 1.0).abs() < 0.1, "{measured} / s");
 }
