@@ -56,9 +56,9 @@ fn bulk_pressure_gradient(frame: &polywall::output::frames::Frame) -> f64 {
 }
 
 /// The 0.32 m tank of tests/dfsph.rs (DFSPH, 2,560 particles) run by `polywall run` at
-/// `frame_rate` frames a second: from 2 s on, the fluid's mean vertical velocity in every frame
-/// is below 5 mm/s and the bulk's pressure gradient, averaged over the frames, is within 10 %
-/// of -rho0 g.
+/// `frame_rate` frames a second, over 2-2.5 s: the fluid's mean vertical velocity, which is its
+/// centre of mass's, averages below 2 mm/s over the frames and stays below 1 cm/s in each, and
+/// the bulk's pressure gradient, averaged over the frames, is within 10 % of -rho0 g.
 fn tank_frames_are_at_rest_and_hydrostatic(frame_rate: f64) {
     let dir = temp(&format!("dfsph-tank-{frame_rate}"));
     let scene = dir.join("scene.toml");
@@ -109,8 +109,9 @@ fn dfsph_frames_landed_by_whole_steps_show_the_tank_at_rest() {
     tank_frames_are_at_rest_and_hydrostatic(20.0);
 }
 
-/// 30 frames a second: the step before each frame is cut to a third of the 5 ms cap; before
-/// (M21) its density solve gave it a full step's impulse against a third of the weight's.
+/// 30 frames a second: the step before each frame is cut to two thirds of the 5 ms cap; before
+/// (M21) its density solve gave it a full step's impulse against two thirds of a step's
+/// weight.
 #[test]
 fn dfsph_frames_landed_by_cut_steps_show_the_tank_at_rest() {
     tank_frames_are_at_rest_and_hydrostatic(30.0);
