@@ -37,8 +37,9 @@ def frame_time(path):
     return float(next(l.split()[-1] for l in head.splitlines() if l.startswith("comment polywall time")))
 
 
-def metrics(f):
-    """The peer's figures of one frame, by name."""
+def metrics(f, with_packing):
+    """The peer's figures of one frame, by name (the bulk's packing, an O(n^2) search, only
+    `with_packing`)."""
     x = np.stack([f["x"], f["y"], f["z"]], 1).astype(float)
     v = np.stack([f["vx"], f["vy"], f["vz"]], 1).astype(float)
     rho, p = f["rho"].astype(float), f["p"].astype(float)
@@ -60,14 +61,19 @@ def metrics(f):
     slope, intercept = np.polyfit(x[bulk, 2], p[bulk], 1)
     m["dpdz"], m["floor"] = slope, intercept / (RHO0 * G * surface)
     m["gap_floor"], m["gap_side"] = x[:, 2].min(), horiz.min()
-    m["nearest"], m["within"] = packing(x, bulk)
+    if with_packing:
+        m["nearest"], m["within"] = packing(x, bulk)
     return m
 
 
 def main(out_dir):
     frames = sorted(glob.glob(os.path.join(out_dir, "frames", "frame_*.ply")))
     last = frames[-1]
-    m = metrics(read_ply(last))
+    # the peer's hydro_window: the frames of the last 0.5 s, the last one with its packing
+    end = frame_time(last)
+    in_window = [p for p in frames if frame_time(p) >= end - 0.5 - 1e-6]
+    window = [metrics(read_ply(p), p == last) for p in in_window]
+    m = window[-1]
     print(f"{last}: {m['particles']} particles, surface {m['surface']:.4f} m")
     print(f"rms speed {m['rms']:.4f} m/s, largest {m['largest']:.3f} m/s")
     for name, key in [("near walls", "near"), ("bulk", "bulk"), ("surface band", "band")]:
@@ -79,9 +85,6 @@ def main(out_dir):
     print(f"smallest gap: floor {m['gap_floor']:.4f} m, sides {m['gap_side']:.4f} m")
     print(f"bulk packing: mean nearest neighbour {m['nearest']:.3f} x 2r, "
           f"{m['within']:.1f} neighbours within h (itself excluded)")
-    # the peer's hydro_window: the mean (and range) over the frames of the last 0.5 s
-    end = frame_time(last)
-    window = [metrics(read_ply(p)) for p in frames if frame_time(p) >= end - 0.5 - 1e-6]
     print(f"over the last 0.5 s ({len(window)} frames), mean (least-largest):")
     for key, label, fmt in [("rms", "rms speed, m/s", ".4f"), ("near_mean", "near-wall mean, %", "+.3f"),
                             ("near_max", "near-wall max |e|, %", ".2f"),

@@ -43,16 +43,16 @@ fn bulk_pressure_gradient(frame: &polywall::output::frames::Frame) -> f64 {
         .iter()
         .map(|p| p.pos[2])
         .fold(f32::MIN, f32::max);
-    let (mut n, mut sz, mut szz, mut sp, mut szp) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
-    for p in &frame.particles {
-        let [x, y, z] = p.pos;
-        let side = x.min(y).min(W - x).min(W - y);
-        if side > H && z > H && z < zmax - H {
-            let (z, pr) = (z as f64, p.p as f64);
-            (n, sz, szz, sp, szp) = (n + 1.0, sz + z, szz + z * z, sp + pr, szp + z * pr);
-        }
-    }
-    (n * szp - sz * sp) / (n * szz - sz * sz)
+    let bulk: Vec<(f32, f32)> = frame
+        .particles
+        .iter()
+        .filter(|p| {
+            let [x, y, z] = p.pos;
+            x.min(y).min(W - x).min(W - y) > H && z > H && z < zmax - H
+        })
+        .map(|p| (p.pos[2], p.p))
+        .collect();
+    common::fit_line(&bulk).1 as f64
 }
 
 /// The 0.32 m tank of tests/dfsph.rs (DFSPH, 2,560 particles) run by `polywall run` at

@@ -54,14 +54,11 @@ fn the_peer_tank_sloshes_at_the_standing_wave_period_and_decays_at_its_viscous_r
     println!("peaks (t s, rms m/s): {peaks:.4?}");
     assert!(peaks.len() >= 3, "{peaks:?}");
     let spacing = (peaks[peaks.len() - 1].0 - peaks[0].0) / (peaks.len() - 1) as f64;
-    let n = peaks.len() as f64;
-    let (mt, ml) = peaks
+    let log_peaks: Vec<(f32, f32)> = peaks
         .iter()
-        .fold((0.0, 0.0), |(a, b), &(t, v)| (a + t / n, b + v.ln() / n));
-    let (stl, stt) = peaks.iter().fold((0.0, 0.0), |(a, b), &(t, v)| {
-        (a + (t - mt) * (v.ln() - ml), b + (t - mt) * (t - mt))
-    });
-    let measured = -stl / stt;
+        .map(|&(t, v)| (t as f32, v.ln() as f32))
+        .collect();
+    let measured = -common::fit_line(&log_peaks).1 as f64;
     println!("half period {spacing:.4} s (standing wave {half_period:.4} s)");
     println!("decay {measured:.4} / s (2 nu k^2 = {decay:.4} / s)");
     assert!((spacing / half_period - 1.0).abs() < 0.05, "{spacing} s");
