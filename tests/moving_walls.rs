@@ -151,14 +151,17 @@ both_solvers!(
 /// A tank accelerating at a = g / 4 along x carries its water with it; in the tank's frame
 /// gravity is g - a, so the settled free surface is a plane tilted by atan(a / g) = 14.04 deg,
 /// rising at the back. Very viscous water (2 Pa s) damps the start-up sloshing (period 0.6 s)
-/// within CI's time; viscosity does not change the state of rigid motion.
+/// within CI's time; viscosity does not change the state of rigid motion. At r = 3 mm (33
+/// particles along the tank): at 4 mm the top particles' tilt missed by +0.61 deg (DFSPH,
+/// poly6), -0.68 (DFSPH, cubic spline) and -0.20 (WCSPH); at 3 mm by +0.04 and -0.25 (WCSPH),
+/// at 2 mm by -0.04 and -0.22 (docs/validation.md).
 fn accelerating_tank_tilts(solver: SolverKind) {
     let (length, width, depth) = (0.2f32, 0.06f32, 0.06f32);
     let a = 0.25 * G;
     let toml = format!(
         r#"
         [simulation]
-        particle_radius = 0.004
+        particle_radius = 0.003
         duration = 1.2
         [fluid]
         viscosity = 2.0
@@ -209,7 +212,7 @@ fn accelerating_tank_tilts(solver: SolverKind) {
     );
     // a plane, within a quarter of the particle spacing
     assert!(
-        worst_rms < 0.25 * 0.008,
+        worst_rms < 0.25 * 0.006,
         "surface rms off a plane {worst_rms} m"
     );
 }
@@ -217,7 +220,6 @@ fn accelerating_tank_tilts(solver: SolverKind) {
 both_solvers!(
     accelerating_tank_tilts,
     free_surface_of_an_accelerating_tank_tilts_to_atan_a_over_g,
-    #[ignore = "fails with DFSPH: tilt 14.619 deg against atan(a/g) = 14.036 deg (+0.583 deg, bound 0.5; +0.599 before the contact limit (M20), +0.740 before the wall contact weight (M18)), surface 1.01 mm rms off a plane; see docs/validation.md"]
     free_surface_of_an_accelerating_tank_tilts_to_atan_a_over_g_dfsph,
 );
 

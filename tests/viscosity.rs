@@ -7,7 +7,8 @@ mod common;
 
 use std::f32::consts::PI;
 
-use common::simulation;
+use common::{simulation, simulation_with};
+use polywall::sph::params::SolverKind;
 use polywall::world::Simulation;
 
 const L: f32 = 0.64;
@@ -112,3 +113,53 @@ fn wcsph_viscosity_decays_a_taylor_green_cell_at_its_rate() {
 fn dfsph_viscosity_decays_a_taylor_green_cell_at_its_rate() {
     viscosity_is_mu_over_rho0("dfsph");
 }
+
+/// A very viscous fluid (mu = 20 Pa s, nu = 0.02 m^2/s: thick honey) at rest in a box stays
+/// at rest: viscosity damps what the start stirs up within about L^2 / (pi^2 nu) = 0.05 s.
+/// SPEC eq. 7's viscosity is explicit; a step over its stable bound (docs/method.md (M22);
+/// 1.6 ms by (M8)'s 0.125 h^2 rho0 / mu, a third of DFSPH's 5 ms cap on a fluid at rest)
+/// makes its shortest modes grow. Measured with DFSPH: 7.8 sqrt(g H) at the 5 ms cap, 0.13 at
+/// (M8)'s limit, 0.010 within (M22). The bound, 0.02, is twice DFSPH's own floor here (the
+/// density solve's tolerance over sub-millisecond steps: 0.018 with steps capped at 0.4 ms);
+/// WCSPH reads 0.0018.
+fn viscous_block_rests(solver: SolverKind) {
+    let (side, depth) = (0.096f32, 0.064f32);
+    let toml = format!(
+        r#"
+        [simulation]
+        particle_radius = 0.004
+        [fluid]
+        viscosity = 20.0
+        [[fluid_block]]
+        min = [0.0, 0.0, 0.0]
+        max = [{side}, {side}, {depth}]
+        [[wall]]
+        box = {{ min = [0.0, 0.0, 0.0], max = [{side}, {side}, 0.1] }}
+        "#
+    );
+    let mut sim = simulation_with(&toml, std::path::Path::new("."), solver);
+    let scale = (9.81 * depth).sqrt();
+    let mut worst = 0.0f32;
+    while sim.solver.time < 0.5 {
+        sim.step(1.0);
+        if sim.solver.time > 0.3 {
+            let p = &sim.solver.particles;
+            let rms =
+                (p.vel.iter().map(|v| v.length_squared()).sum::<f32>() / p.len() as f32).sqrt();
+            worst = worst.max(rms);
+        }
+    }
+    eprintln!(
+        "{}: largest rms speed {:.5} sqrt(g H) over 0.3-0.5 s, {} steps",
+        solver.name(),
+        worst / scale,
+        sim.solver.steps
+    );
+    assert!(worst / scale < 0.02, "rms speed {worst} m/s");
+}
+
+both_solvers!(
+    viscous_block_rests,
+    a_very_viscous_block_at_rest_stays_at_rest,
+    a_very_viscous_block_at_rest_stays_at_rest_dfsph,
+);

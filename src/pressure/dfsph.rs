@@ -9,8 +9,9 @@
 //!    Drho/Dt (where positive) is below `max_divergence_error` rho0 / dt;
 //! 4. the non-pressure accelerations: SPEC eq. 7 viscosity and (M10) artificial viscosity as
 //!    in WCSPH, the walls' friction (each boundary model's terms at zero pressure), gravity;
-//! 5. the CFL step dt = cfl 2r / max |v + a dt_prev| ([`crate::sph::time_step::cfl_time_step`]),
-//!    landed on the next frame by docs/method.md (M21), v* = v + dt a;
+//! 5. the CFL step dt = cfl 2r / max |v + a dt_prev| ([`crate::sph::time_step::cfl_time_step`])
+//!    within the viscosity's stable step (M22), landed on the next frame by docs/method.md
+//!    (M21), v* = v + dt a;
 //! 6. pairs that would end the step closer than 1.25 r are put back to that distance and
 //!    lose their approach velocity ([`super::close_pairs`]: the density kernel's gradient in
 //!    both solves fades as r -> 0 and holds no pair apart); the solve below sees the shift as
@@ -71,7 +72,7 @@ use crate::boundary::FluidParticle;
 use crate::sph::neighbours::permute;
 use crate::sph::pairs::{auto_budget, Pair, PairGeometry, PairList, PairScratch, BLOCK};
 use crate::sph::particles::Particles;
-use crate::sph::time_step::{density_solve_time, landing_step};
+use crate::sph::time_step::{density_solve_time, landing_step, viscous_step_bound};
 
 /// 1 / alpha below this (a particle without neighbours or walls): no correction.
 const MIN_DENOMINATOR: f32 = 1e-9;
@@ -110,6 +111,9 @@ pub struct Dfsph {
     shift: Vec<Vec3A>,
     /// The last step's rule value (before any cut to land on a frame).
     previous_dt: f32,
+    /// This step's largest sum over a particle's pairs of SPEC eq. 7's coefficients
+    /// mu m lap W / (rho_i rho_j), 1 / s ([`viscous_step_bound`]; (M22) says why not (M10)'s).
+    viscous_rate: f32,
     stats: SolveStats,
 }
 
@@ -383,15 +387,19 @@ impl PressureSolver for Dfsph {
             pos, vel, rho, acc, ..
         } = particles;
         let walls = ctx.wall_contexts();
-        self.pairs
+        self.viscous_rate = self
+            .pairs
             .blocks(pair_geometry(pos, ctx))
             .zip(acc.par_chunks_mut(BLOCK))
             .enumerate()
-            .for_each_init(PairScratch::default, |scratch, (b, (block, acc))| {
+            .map_init(PairScratch::default, |scratch, (b, (block, acc))| {
+                let mut block_rate = 0.0f32;
                 for (kk, a) in acc.iter_mut().enumerate() {
                     let i = b * BLOCK + kk;
                     let (vi, rho_i) = (vel[i], rho[i]);
                     let (mut visc, mut art) = (Vec3A::ZERO, Vec3A::ZERO);
+                    // SPEC eq. 7's coupling coefficients' sum, for the step's bound
+                    let mut visc_sum = Vec4::ZERO;
                     // the kernels, divisions and roots four pairs at a time (correctly rounded
                     // in every lane), the sums pair by pair in order: bit for bit the scalar loop
                     let mut add = |p: &[Pair; 4], count: usize| {
@@ -399,7 +407,9 @@ impl PressureSolver for Dfsph {
                         let rho_j = Vec4::from_array(p.map(|p| rho[p.j as usize]));
                         let [rx, ry, rz] = [0, 1, 2].map(|c| Vec4::from_array(p.map(|p| p.r[c])));
                         let len = (rx * rx + ry * ry + rz * rz).sqrt().max(Vec4::splat(1e-9));
-                        let visc_w = (k.visc.lap_x4(len) / rho_j).to_array();
+                        let visc_w = k.visc.lap_x4(len) / rho_j;
+                        visc_sum += visc_w;
+                        let visc_w = visc_w.to_array();
                         let art_w = if av > 0.0 {
                             let [dx, dy, dz] =
                                 [0, 1, 2].map(|c| Vec4::from_array(vj.map(|v| vi[c] - v[c])));
@@ -432,6 +442,7 @@ impl PressureSolver for Dfsph {
                         );
                     }
                     let mut ai = visc * (mu * mass / rho_i) + art * mass;
+                    block_rate = block_rate.max(visc_sum.element_sum() * (mu * mass / rho_i));
                     let particle = FluidParticle {
                         x: pos[i],
                         v: vi,
@@ -443,7 +454,9 @@ impl PressureSolver for Dfsph {
                     }
                     *a = ai + g;
                 }
-            });
+                block_rate
+            })
+            .reduce(|| 0.0, f32::max);
     }
 
     fn heap_bytes(&self) -> usize {
@@ -494,7 +507,10 @@ impl PressureSolver for Dfsph {
             let (particles, ctx) = s.split();
             self.compute_accelerations(particles, &ctx);
         }
-        let rule = s.cfl_time_step(dt_before);
+        let mut rule = s.cfl_time_step(dt_before);
+        if s.split().1.params.fixed_dt.is_none() {
+            rule = rule.min(viscous_step_bound(self.viscous_rate));
+        }
         let dt = landing_step(rule, max_dt);
         let solve_dt = density_solve_time(rule, dt);
         let (density_iterations, error) = {

@@ -50,6 +50,16 @@ pub fn cfl_time_step(
     (params.cfl * 2.0 * params.radius / vmax).min(params.dfsph.max_time_step)
 }
 
+/// The longest step at which explicit viscous terms stay stable, `rate` the largest over the
+/// particles of the sum of its coupling coefficients c_ij (a_i = sum_j c_ij (v_j - v_i), c
+/// symmetric): forward Euler on dv/dt = -L v, L the coefficients' graph Laplacian, is stable
+/// for dt lambda_max(L) <= 2, and Gershgorin bounds lambda_max(L) by 2 rate. (M8)'s
+/// 0.125 h^2 rho0 / mu is the rest lattice's own boundary (0.506 (2r)^2 / nu by its Fourier
+/// modes), without margin for a denser packing; this bound is about 0.6 of it there.
+pub fn viscous_step_bound(rate: f32) -> f32 {
+    1.0 / rate.max(1e-12)
+}
+
 /// The step of a rule `rule` that must end by `max_dt` (a frame; docs/method.md (M21)):
 /// `max_dt` when it is within [`LANDING_SLACK`] of the rule, so that steps of a rule that
 /// divides the frame interval land on the frame instead of leaving the remainder of their
