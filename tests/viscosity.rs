@@ -114,6 +114,26 @@ fn dfsph_viscosity_decays_a_taylor_green_cell_at_its_rate() {
     viscosity_is_mu_over_rho0("dfsph");
 }
 
+/// The cell decays at the exact solution's rate: at mu = 10 Pa s the measured nu, the
+/// solver's own dissipation included, is mu / rho0 within 10 %. The check above asks whether
+/// the viscosity term adds mu / rho0; this one whether the solver as a whole decays the flow
+/// as the Navier-Stokes equations do.
+fn decays_at_the_exact_rate(solver: SolverKind) {
+    let nu = measured_nu(solver.name(), 10.0);
+    assert!(
+        (nu / 0.01 - 1.0).abs() < 0.1,
+        "{}: the cell decays at nu = {nu} m^2/s, not 0.01",
+        solver.name()
+    );
+}
+
+both_solvers!(
+    decays_at_the_exact_rate,
+    #[ignore = "fails: nu = 0.02338 m^2/s, 2.34 mu / rho0: WCSPH's own dissipation at c = 5 m/s (0.01293 at mu = 0) adds to the viscosity's 0.01045 (the test above)"]
+    taylor_green_cell_decays_at_the_exact_rate,
+    taylor_green_cell_decays_at_the_exact_rate_dfsph,
+);
+
 /// A very viscous fluid (mu = 20 Pa s, nu = 0.02 m^2/s: thick honey) at rest in a box stays
 /// at rest: viscosity damps what the start stirs up within about L^2 / (pi^2 nu) = 0.05 s.
 /// SPEC eq. 7's viscosity is explicit; a step over its stable bound (docs/method.md (M22);
