@@ -54,7 +54,7 @@ pub fn cfl_time_step(
 /// particles of the sum of its coupling coefficients c_ij (a_i = sum_j c_ij (v_j - v_i), c
 /// symmetric): forward Euler on dv/dt = -L v, L the coefficients' graph Laplacian, is stable
 /// for dt lambda_max(L) <= 2, and Gershgorin bounds lambda_max(L) by 2 rate. (M8)'s
-/// 0.125 h^2 rho0 / mu is the rest lattice's own boundary (0.506 (2r)^2 / nu by its Fourier
+/// 0.125 h^2 rho0 / mu is the rest lattice's own boundary (0.511 (2r)^2 / nu by its Fourier
 /// modes), without margin for a denser packing; this bound is about 0.6 of it there.
 pub fn viscous_step_bound(rate: f32) -> f32 {
     1.0 / rate.max(1e-12)
