@@ -139,9 +139,9 @@ both_solvers!(
 /// SPEC eq. 7's viscosity is explicit; a step over its stable bound (docs/method.md (M22);
 /// 1.6 ms by (M8)'s 0.125 h^2 rho0 / mu, a third of DFSPH's 5 ms cap on a fluid at rest)
 /// makes its shortest modes grow. Measured with DFSPH: 7.8 sqrt(g H) at the 5 ms cap, 0.13 at
-/// (M8)'s limit, 0.010 within (M22). The bound, 0.02, is twice DFSPH's own floor here (the
-/// density solve's tolerance over sub-millisecond steps: 0.018 with steps capped at 0.4 ms);
-/// WCSPH reads 0.0018.
+/// (M8)'s limit, 0.010 within (M22). The bound, 0.02, is twice that (DFSPH's floor here grows
+/// as the step shrinks, the density solve's tolerance over a shorter step: 0.018 with steps
+/// capped at 0.4 ms); WCSPH reads 0.0018.
 fn viscous_block_rests(solver: SolverKind) {
     let (side, depth) = (0.096f32, 0.064f32);
     let toml = format!(
