@@ -101,26 +101,34 @@ fn tank_frames_are_at_rest_and_hydrostatic(frame_rate: f64) {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// 20 frames a second, ten steps of the 5 ms cap each: before the landing step (M21) every
-/// frame came after a step of about 1e-9 s (the rounding of the ten steps) that gave the fluid
-/// a full step's pressure impulse, and the frames read +0.031 m/s and 0.73 of -rho0 g.
+/// 20 frames a second, ten steps of the 5 ms cap each: before (M21) every frame came after a
+/// step of about 1e-9 s (the rounding of the ten steps) that gave the fluid a full step's
+/// pressure impulse, and the frames read +0.031 m/s and 0.73 of -rho0 g.
 #[test]
 fn dfsph_frames_landed_by_whole_steps_show_the_tank_at_rest() {
     tank_frames_are_at_rest_and_hydrostatic(20.0);
 }
 
-/// 30 frames a second: the step before each frame is cut to two thirds of the 5 ms cap; before
-/// (M21) its density solve gave it a full step's impulse against two thirds of a step's
-/// weight.
+/// 30 frames a second: 6.7 rules to each frame, seven equal steps. Session 14's landing cut the
+/// last step to two thirds instead.
 #[test]
-fn dfsph_frames_landed_by_cut_steps_show_the_tank_at_rest() {
+fn dfsph_frames_between_whole_steps_show_the_tank_at_rest() {
     tank_frames_are_at_rest_and_hydrostatic(30.0);
 }
 
 /// 19.9 frames a second: ten steps of the 5 ms cap would leave 0.25 ms, a twentieth of a step,
-/// to the frame; (M21) lands it by two half steps instead (a cut below an eighth of the rule
-/// solves at eight rules, whose kick read +0.007 m/s).
+/// to the frame; eleven equal steps instead.
 #[test]
 fn dfsph_frames_a_sliver_past_whole_steps_show_the_tank_at_rest() {
     tank_frames_are_at_rest_and_hydrostatic(19.9);
+}
+
+/// 15, 24 and 19.8 frames a second: with session 14's landing (the last step cut, its density
+/// solved at rule^2 / dt) the frames read a mean vertical velocity of +0.0034 and +0.0028 m/s
+/// and a bulk gradient of 0.882 of -rho0 g.
+#[test]
+fn dfsph_frames_at_other_rates_show_the_tank_at_rest() {
+    for rate in [15.0, 24.0, 19.8] {
+        tank_frames_are_at_rest_and_hydrostatic(rate);
+    }
 }

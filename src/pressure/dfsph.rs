@@ -10,15 +10,14 @@
 //! 4. the non-pressure accelerations: SPEC eq. 7 viscosity and (M10) artificial viscosity as
 //!    in WCSPH, the walls' friction (each boundary model's terms at zero pressure), gravity;
 //! 5. the CFL step dt = cfl 2r / max |v + a dt_prev| ([`crate::sph::time_step::cfl_time_step`])
-//!    within the viscosity's stable step (M22), landed on the next frame by docs/method.md
-//!    (M21), v* = v + dt a;
+//!    within the viscosity's stable step (M22), the steps to the next frame made equal by
+//!    docs/method.md (M21), v* = v + dt a;
 //! 6. pairs that would end the step closer than 1.25 r are put back to that distance and
 //!    lose their approach velocity ([`super::close_pairs`]: the density kernel's gradient in
 //!    both solves fades as r -> 0 and holds no pair apart); the solve below sees the shift as
 //!    a velocity;
-//! 7. the constant-density solve, warm-started, at (M21)'s time (the step's rule unless the
-//!    step was cut to land on a frame): velocities are corrected until the mean
-//!    predicted compression rho* + C - rho0 (where positive) is below `max_density_error`
+//! 7. the constant-density solve, warm-started, over the step: velocities are corrected until
+//!    the mean predicted compression rho* + C - rho0 (where positive) is below `max_density_error`
 //!    rho0, C the reconstructed walls' contact weight (docs/method.md (M18)), which holds the
 //!    wall layer and which the reported density leaves out;
 //! 8. x += dt v (+ the pairs' shift) and the guard (a fallback: the solves keep particles off
@@ -72,7 +71,7 @@ use crate::boundary::FluidParticle;
 use crate::sph::neighbours::permute;
 use crate::sph::pairs::{auto_budget, Pair, PairGeometry, PairList, PairScratch, BLOCK};
 use crate::sph::particles::Particles;
-use crate::sph::time_step::{density_solve_time, landing_step, viscous_step_bound};
+use crate::sph::time_step::{is_rounding_remainder, landing_step, viscous_step_bound};
 
 /// 1 / alpha below this (a particle without neighbours or walls): no correction.
 const MIN_DENOMINATOR: f32 = 1e-9;
@@ -512,7 +511,11 @@ impl PressureSolver for Dfsph {
             rule = rule.min(viscous_step_bound(self.viscous_rate));
         }
         let dt = landing_step(rule, max_dt);
-        let solve_dt = density_solve_time(rule, dt);
+        if is_rounding_remainder(rule, dt) {
+            // (M21): a solve over a rounding sliver would correct a full step's error at 1 / dt
+            s.advance_positions(dt, &vec![Vec3A::ZERO; n]);
+            return dt;
+        }
         let (density_iterations, error) = {
             let (particles, ctx) = s.split();
             particles
@@ -539,17 +542,16 @@ impl PressureSolver for Dfsph {
                 .with_min_len(1024)
                 .for_each(|(v, (dv, s))| {
                     *v += *dv;
-                    *v += *s * (1.0 / solve_dt);
+                    *v += *s * (1.0 / dt);
                 });
-            let solved = self.solve(particles, &ctx, Solve::Density, solve_dt);
-            // the stored dt sum beta is that of a full step whatever the cut (M21)
-            self.set_pressure(particles, rule);
+            let solved = self.solve(particles, &ctx, Solve::Density, dt);
+            self.set_pressure(particles, dt);
             particles
                 .vel
                 .par_iter_mut()
                 .zip(self.shift.par_iter())
                 .with_min_len(1024)
-                .for_each(|(v, s)| *v += *s * (-1.0 / solve_dt));
+                .for_each(|(v, s)| *v += *s * (-1.0 / dt));
             solved
         };
         s.timings().forces += t1.elapsed().as_secs_f64();

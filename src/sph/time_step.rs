@@ -60,39 +60,34 @@ pub fn viscous_step_bound(rate: f32) -> f32 {
     1.0 / rate.max(1e-12)
 }
 
-/// The step of a rule `rule` that must end by `max_dt` (a frame; docs/method.md (M21)):
-/// `max_dt` when it is within [`LANDING_SLACK`] of the rule, so that steps of a rule that
-/// divides the frame interval land on the frame instead of leaving the remainder of their
-/// rounding (about 1e-9 s before each frame at the 5 ms cap); half of `max_dt` when a whole
-/// step would leave less than rule / [`MAX_CUT_RATIO`]; else the rule.
+/// The step of a rule `rule` that must end by `max_dt` (a frame; docs/method.md (M21)): when
+/// the frame is at most [`EQUAL_STEPS_WITHIN`] rules away, the interval split into the fewest
+/// equal steps no longer than the rule (within [`LANDING_SLACK`], so that a rule that divides
+/// the interval keeps its length), else the rule. Every step before a frame is then as long
+/// as the others: none is cut short, and DFSPH's density solve, which corrects the error a
+/// step starts with within the step's time, gives each the impulse of its length.
 pub fn landing_step(rule: f32, max_dt: f32) -> f32 {
-    if max_dt <= rule * (1.0 + LANDING_SLACK) {
-        max_dt
-    } else if max_dt < rule * (1.0 + 1.0 / MAX_CUT_RATIO) {
-        0.5 * max_dt
-    } else {
+    let steps = (max_dt / (rule * (1.0 + LANDING_SLACK))).ceil().max(1.0);
+    if steps > EQUAL_STEPS_WITHIN {
         rule
+    } else {
+        max_dt / steps
     }
 }
 
-/// How much longer than its rule a step may be to land on a frame.
+/// How much longer than its rule a step may be to land on a frame: the f32 rounding of whole
+/// steps leaves about 1e-9 s, which must not cost a step.
 const LANDING_SLACK: f32 = 1e-4;
 
-/// The time the density solve of a step of `dt` runs at, `rule` the step's rule (docs/method.md
-/// (M21)): rule^2 / dt, so that a step cut short to land on a frame gives the fluid the
-/// pressure impulse of its own length, at most [`MAX_CUT_RATIO`] rules; the rule itself for a
-/// step within [`LANDING_SLACK`] of it (a whole step that lands on the frame).
-pub fn density_solve_time(rule: f32, dt: f32) -> f32 {
-    if dt >= rule * (1.0 - LANDING_SLACK) {
-        rule
-    } else {
-        rule * (rule / dt).min(MAX_CUT_RATIO)
-    }
+/// Whether a step of `dt` is what the rounding of f32 steps in f64 time leaves before a frame
+/// (shorter than [`LANDING_SLACK`] rules) rather than a step of the run.
+pub fn is_rounding_remainder(rule: f32, dt: f32) -> bool {
+    dt < rule * LANDING_SLACK
 }
 
-/// The largest rule / dt that (M21) follows: a shorter cut solves at this many rules, where
-/// the solve's tolerance still ends it in a few iterations.
-const MAX_CUT_RATIO: f32 = 8.0;
+/// The farthest frame, in rules, that the steps reach in equal lengths: the step changes by at
+/// most a rule / 64 where a run starts dividing (a frame rate that slow, or a run's end).
+const EQUAL_STEPS_WITHIN: f32 = 64.0;
 
 #[cfg(test)]
 mod tests {
@@ -110,22 +105,31 @@ mod tests {
         steps
     }
 
-    /// (M21): a frame interval that is a whole number of rules takes that many steps; any other
-    /// ends with no step shorter than an eighth of the rule; none is longer than the rule by
-    /// more than the slack.
+    /// (M21): a frame interval that is a whole number of rules takes that many steps of the
+    /// rule; any other takes one step more than whole rules fill, all of one length (within
+    /// f32 rounding), none longer than the rule by more than the slack.
     #[test]
-    fn frames_are_landed_without_slivers() {
-        assert_eq!(steps_to(0.05, 0.005).len(), 10);
+    fn frames_are_reached_in_equal_steps() {
+        let twenty = steps_to(0.05, 0.005);
+        assert_eq!(twenty.len(), 10);
+        assert!(twenty.iter().all(|&dt| (dt / 0.005 - 1.0).abs() < 1e-6));
         assert_eq!(steps_to(0.1, 0.001).len(), 100);
-        for frame in [0.05, 1.0 / 30.0, 1.0 / 19.9, 1.0 / 60.0, 0.0501, 0.0549] {
-            for rule in [0.005f32, 0.0043, 0.001, 0.0001] {
+        for frame in [
+            0.05,
+            1.0 / 30.0,
+            1.0 / 19.9,
+            1.0 / 60.0,
+            1.0 / 15.0,
+            0.0501,
+            0.0549,
+        ] {
+            for rule in [0.005f32, 0.0043, 0.002] {
                 let steps = steps_to(frame, rule);
+                let whole = (frame / rule as f64 * (1.0 - 1e-4)).ceil() as usize;
+                assert_eq!(steps.len(), whole, "{frame} s at {rule}");
                 let shortest = steps.iter().copied().fold(f32::MAX, f32::min);
                 let longest = steps.iter().copied().fold(0.0, f32::max);
-                assert!(
-                    shortest >= rule / MAX_CUT_RATIO,
-                    "{frame} s at {rule}: {shortest}"
-                );
+                assert!(longest - shortest <= 1e-6 * longest, "{frame} s at {rule}");
                 assert!(
                     longest <= rule * (1.0 + LANDING_SLACK),
                     "{frame} s at {rule}"
@@ -134,13 +138,11 @@ mod tests {
         }
     }
 
-    /// (M21): a step of the rule, or within the slack of it, solves at the rule exactly (so
-    /// that it is unchanged); a cut to a fraction k of it at rule / k, down to an eighth.
+    /// A frame farther than [`EQUAL_STEPS_WITHIN`] rules is approached at the rule itself, so a
+    /// run without frames (`max_dt` far away) steps at its rule.
     #[test]
-    fn the_density_solve_time_scales_the_cut() {
-        assert_eq!(density_solve_time(0.005, 0.005), 0.005);
-        assert_eq!(density_solve_time(0.005, 0.005 * (1.0 - 1e-6)), 0.005);
-        assert!((density_solve_time(0.005, 0.0025) - 0.01).abs() < 1e-9);
-        assert_eq!(density_solve_time(0.005, 1e-9), 0.005 * MAX_CUT_RATIO);
+    fn a_far_frame_leaves_the_rule() {
+        assert_eq!(landing_step(0.0031, 1.0), 0.0031);
+        assert_eq!(landing_step(0.0031, f32::MAX), 0.0031);
     }
 }
