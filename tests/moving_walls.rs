@@ -153,7 +153,7 @@ both_solvers!(
 /// rising at the back. Very viscous water (2 Pa s) damps the start-up sloshing (period 0.6 s)
 /// within CI's time; viscosity does not change the state of rigid motion. At r = 3 mm (33
 /// particles along the tank): at 4 mm the top particles' tilt missed by +0.61 deg (DFSPH,
-/// poly6), -0.68 (DFSPH, cubic spline) and -0.20 (WCSPH); at 3 mm by +0.04 and -0.25 (WCSPH),
+/// poly6), -0.68 (DFSPH, cubic spline) and -0.20 (WCSPH); at 3 mm by +0.08 and -0.25 (WCSPH),
 /// at 2 mm by -0.04 and -0.22 (docs/validation.md).
 fn accelerating_tank_tilts(solver: SolverKind) {
     let (length, width, depth) = (0.2f32, 0.06f32, 0.06f32);
