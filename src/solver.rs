@@ -283,13 +283,14 @@ impl StepStages for Solver {
         stable_time_step(&self.params, &self.particles, self.wall_speed())
     }
     /// DFSPH's step rule: cfl 2r / max |v + a dt_prev| (moving walls' speeds included),
-    /// at most `max_time_step` (or the fixed step).
-    fn cfl_time_step(&self, previous_dt: f32) -> f32 {
+    /// at most `max_time_step` and the viscous bound (M22) (or the fixed step).
+    fn cfl_time_step(&self, previous_dt: f32, viscous_rate: f32) -> f32 {
         cfl_time_step(
             &self.params,
             &self.particles,
             self.wall_speed(),
             previous_dt,
+            viscous_rate,
         )
     }
     /// Stage `integration`: symplectic Euler, then the no-penetration guard of SPEC sec. 8.

@@ -71,7 +71,7 @@ use crate::boundary::FluidParticle;
 use crate::sph::neighbours::permute;
 use crate::sph::pairs::{auto_budget, Pair, PairGeometry, PairList, PairScratch, BLOCK};
 use crate::sph::particles::Particles;
-use crate::sph::time_step::{is_rounding_remainder, landing_step, viscous_step_bound};
+use crate::sph::time_step::{is_rounding_remainder, landing_step};
 
 /// 1 / alpha below this (a particle without neighbours or walls): no correction.
 const MIN_DENOMINATOR: f32 = 1e-9;
@@ -111,7 +111,8 @@ pub struct Dfsph {
     /// The last step's rule value (before any cut to land on a frame).
     previous_dt: f32,
     /// This step's largest sum over a particle's pairs of SPEC eq. 7's coefficients
-    /// mu m lap W / (rho_i rho_j), 1 / s ([`viscous_step_bound`]; (M22) says why not (M10)'s).
+    /// mu m lap W / (rho_i rho_j), 1 / s, for the step's viscous bound
+    /// ([`crate::sph::time_step::viscous_step_bound`]; (M22) says why not (M10)'s).
     viscous_rate: f32,
     stats: SolveStats,
 }
@@ -496,7 +497,7 @@ impl PressureSolver for Dfsph {
                 .acc
                 .iter_mut()
                 .for_each(|a| *a = Vec3A::ZERO);
-            s.cfl_time_step(0.0)
+            s.cfl_time_step(0.0, 0.0)
         };
         let (div_iterations, _) = {
             let (particles, ctx) = s.split();
@@ -506,10 +507,7 @@ impl PressureSolver for Dfsph {
             let (particles, ctx) = s.split();
             self.compute_accelerations(particles, &ctx);
         }
-        let mut rule = s.cfl_time_step(dt_before);
-        if s.split().1.params.fixed_dt.is_none() {
-            rule = rule.min(viscous_step_bound(self.viscous_rate));
-        }
+        let rule = s.cfl_time_step(dt_before, self.viscous_rate);
         let dt = landing_step(rule, max_dt);
         if is_rounding_remainder(rule, dt) {
             // (M21): a solve over a rounding sliver would correct a full step's error at 1 / dt

@@ -104,8 +104,9 @@ pub trait StepStages {
     fn particles_mut(&mut self) -> &mut Particles;
     /// The explicit stable step of docs/method.md (M8) (or the fixed one).
     fn time_step(&self) -> f32;
-    /// The CFL rule of an implicit solver: cfl 2r / v_max, v_max from v + a `previous_dt`.
-    fn cfl_time_step(&self, previous_dt: f32) -> f32;
+    /// The CFL rule of an implicit solver: cfl 2r / v_max, v_max from v + a `previous_dt`,
+    /// within the viscous bound of `viscous_rate` (docs/method.md (M22); 0: none).
+    fn cfl_time_step(&self, previous_dt: f32, viscous_rate: f32) -> f32;
     /// Symplectic Euler, then the guard.
     fn integrate(&mut self, dt: f32);
     /// Positions from the (already corrected) velocities, each moved by its `shift` besides,

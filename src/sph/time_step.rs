@@ -28,14 +28,15 @@ pub fn stable_time_step(params: &Params, particles: &Particles, wall_speed: f32)
 
 /// DFSPH's step (SPlisHSPlasH's CFL rule): dt = cfl 2r / v_max with v_max the largest of
 /// |v + a dt_prev| over the particles (`a` the non-pressure acceleration of this step,
-/// `previous_dt` the last step) and `wall_speed`, at most `params.dfsph.max_time_step`;
-/// `params.fixed_dt` when set. SPlisHSPlasH writes it cflFactor 0.4 2r / v_max, so its
+/// `previous_dt` the last step) and `wall_speed`, at most `params.dfsph.max_time_step` and
+/// [`viscous_step_bound`] of `viscous_rate` (docs/method.md (M22)); `params.fixed_dt` when set. SPlisHSPlasH writes it cflFactor 0.4 2r / v_max, so its
 /// default cflFactor 0.5 is cfl = 0.2 here.
 pub fn cfl_time_step(
     params: &Params,
     particles: &Particles,
     wall_speed: f32,
     previous_dt: f32,
+    viscous_rate: f32,
 ) -> f32 {
     if let Some(dt) = params.fixed_dt {
         return dt;
@@ -47,7 +48,9 @@ pub fn cfl_time_step(
         .map(|(v, a)| (*v + *a * previous_dt).length_squared())
         .reduce(|| 0.0, f32::max);
     let vmax = vmax2.sqrt().max(wall_speed).max(1e-9);
-    (params.cfl * 2.0 * params.radius / vmax).min(params.dfsph.max_time_step)
+    (params.cfl * 2.0 * params.radius / vmax)
+        .min(params.dfsph.max_time_step)
+        .min(viscous_step_bound(viscous_rate))
 }
 
 /// The longest step at which explicit viscous terms stay stable, `rate` the largest over the
