@@ -198,7 +198,7 @@ fn dfsph_tank_with_reconstructed_walls_is_held_and_at_rest() {
 }
 
 #[test]
-#[ignore = "fails: p(0) reads 0.947 rho0 g H at 2 s (0.899 before the contact limit (M20), 0.962 before the wall contact weight (M18)), the bulk gradient 1.5 % shallow (-9,662 Pa/m against -9,810): one snapshot of a column that still moves (rms 0.037 m/s); see docs/dfsph.md"]
+#[ignore = "not a stable measure: one snapshot of poly6's column, whose bulk fit at the floor scatters by 0.06-0.11 (std) between snapshots 0.05 s apart at the default max_density_error; it reads 1.040 rho0 g H at 2 s (0.947 with the nearest-point contact weight, 0.899 before the contact limit (M20), 0.962 before the wall contact weight (M18)); see docs/dfsph.md"]
 fn dfsph_tank_with_reconstructed_walls_is_hydrostatic() {
     tank_is_hydrostatic("reconstructed");
 }
@@ -226,6 +226,16 @@ fn dfsph_cubic_spline_tank_with_boundary_particles_meets_the_near_wall_targets()
         near_max < 0.01,
         "near-wall largest density error {near_max}"
     );
+    assert!(rms < 0.01, "rms speed {rms} m/s");
+}
+
+/// With the cubic spline and the reconstructed walls the tank comes to rest within 0.01 m/s
+/// (issue 13's target is 0.005 m/s at 3 s): the contact weight's surface integral (docs/method.md
+/// (M18)) is smooth across the concave edges, where the nearest-point form left the wall layer
+/// rattling at 0.0243 m/s.
+#[test]
+fn dfsph_cubic_spline_tank_with_reconstructed_walls_comes_to_rest() {
+    let Judged { rms, .. } = tank_is_held_and_at_rest_with("reconstructed", "cubic_spline");
     assert!(rms < 0.01, "rms speed {rms} m/s");
 }
 

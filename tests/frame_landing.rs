@@ -58,11 +58,18 @@ fn bulk_pressure_gradient(frame: &polywall::output::frames::Frame) -> f64 {
 /// The 0.32 m tank of tests/dfsph.rs (DFSPH, 2,560 particles) run by `polywall run` at
 /// `frame_rate` frames a second, over 2-2.5 s: the fluid's mean vertical velocity, which is its
 /// centre of mass's, averages below 2 mm/s over the frames and stays below 1 cm/s in each, and
-/// the bulk's pressure gradient, averaged over the frames, is within 10 % of -rho0 g.
+/// the bulk's pressure gradient, averaged over the frames, is within 10 % of -rho0 g. The
+/// density solve runs to 0.005 % (`max_density_error`): at the default 0.05 % the column
+/// breathes within that tolerance, its centre of mass at up to 1 cm/s every 6-7 steps,
+/// whatever the frames (docs/dfsph.md, "The column breathes within the solve's tolerance");
+/// the landings these tests reject read the same at either tolerance.
 fn tank_frames_are_at_rest_and_hydrostatic(frame_rate: f64) {
     let dir = temp(&format!("dfsph-tank-{frame_rate}"));
     let scene = dir.join("scene.toml");
-    let text = common::dfsph_tank_scene(&format!("duration = 2.5\nframe_rate = {frame_rate}"), "");
+    let text = common::dfsph_tank_scene(
+        &format!("duration = 2.5\nframe_rate = {frame_rate}\nmax_density_error = 0.00005"),
+        "",
+    );
     std::fs::write(&scene, text).unwrap();
     let out = dir.join("out");
     let status = Command::new(env!("CARGO_BIN_EXE_polywall"))
@@ -103,7 +110,8 @@ fn tank_frames_are_at_rest_and_hydrostatic(frame_rate: f64) {
 
 /// 20 frames a second, ten steps of the 5 ms cap each: before (M21) every frame came after a
 /// step of about 1e-9 s (the rounding of the ten steps) that gave the fluid a full step's
-/// pressure impulse, and the frames read +0.031 m/s and 0.73 of -rho0 g.
+/// pressure impulse, and the frames read +0.031 m/s and 0.73 of -rho0 g (+0.030 and 0.70
+/// with the solve to 0.005 %).
 #[test]
 fn dfsph_frames_landed_by_whole_steps_show_the_tank_at_rest() {
     tank_frames_are_at_rest_and_hydrostatic(20.0);
@@ -125,7 +133,8 @@ fn dfsph_frames_a_sliver_past_whole_steps_show_the_tank_at_rest() {
 
 /// 15, 24 and 19.8 frames a second: with session 14's landing (the last step cut, its density
 /// solved at rule^2 / dt) the frames read a mean vertical velocity of +0.0034 and +0.0028 m/s
-/// and a bulk gradient of 0.882 of -rho0 g.
+/// and a bulk gradient of 0.882 of -rho0 g (+0.0027, +0.0028 and 0.830 with the solve to
+/// 0.005 %).
 #[test]
 fn dfsph_frames_at_other_rates_show_the_tank_at_rest() {
     for rate in [15.0, 24.0, 19.8] {

@@ -805,11 +805,12 @@ fn touching_and_flush_solids() {
     }
 }
 
-/// (M18), DFSPH's wall contact weight, against its definition: closer than r to the mesh it is
-/// 0.4 rho0 (1 - dist / r)^2, `dist` the distance to the nearest triangle (computed here from
-/// the mesh), and nothing at r and beyond; the density weight is the same with or without it,
-/// and the gradient is the central difference of density plus contact. At a room's floor,
-/// along its concave edge and in its corner.
+/// (M18), DFSPH's wall contact weight, against its definition: 0.4 rho0 times the integral of
+/// w(t) = (1 - t / r) / (pi r t) over the room's faces within r (a midpoint quadrature over
+/// each face's square around the particle's foot point, here; (1 - d / r)^2 on a lone face),
+/// nothing where no face is within r; the density weight is the same with or without it, and
+/// the gradient is the central difference of density plus contact. At a room's floor, along
+/// its concave edge and in its corner.
 #[test]
 fn the_contact_weight_is_its_definition_near_faces_edges_and_corners() {
     let room = TriMesh::from_box(DVec3::ZERO, DVec3::ONE * 0.6);
@@ -838,6 +839,39 @@ fn the_contact_weight_is_its_definition_near_faces_edges_and_corners() {
             .fold(f64::MAX, f64::min)
             .sqrt()
     };
+    // the room's six faces, each a square [0, 0.6]^2 in the plane x_k = c
+    let side = 0.6;
+    let integral = |p: DVec3| {
+        // polar about the foot point: rho d rho / t stays bounded where t is small
+        let n = 800;
+        let mut sum = 0.0;
+        for k in 0..3 {
+            let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+            for c in [0.0, side] {
+                let s = p[k] - c;
+                if s.abs() >= r {
+                    continue;
+                }
+                let disc = (r * r - s * s).sqrt();
+                let (d_rho, d_theta) = (disc / n as f64, std::f64::consts::TAU / n as f64);
+                for i in 0..n {
+                    let theta = (i as f64 + 0.5) * d_theta;
+                    for j in 0..n {
+                        let rho = (j as f64 + 0.5) * d_rho;
+                        let u = p[a] + rho * theta.cos();
+                        let v = p[b] + rho * theta.sin();
+                        if !(0.0..side).contains(&u) || !(0.0..side).contains(&v) {
+                            continue;
+                        }
+                        let t = (s * s + rho * rho).sqrt() / r;
+                        sum += (1.0 - t) / (std::f64::consts::PI * t) * rho * d_rho * d_theta
+                            / (r * r);
+                    }
+                }
+            }
+        }
+        sum
+    };
     let mut checked = 0;
     for base in [
         DVec3::new(0.3, 0.3, 0.0),
@@ -850,11 +884,7 @@ fn the_contact_weight_is_its_definition_near_faces_edges_and_corners() {
             let (without, none, _) = weight(p, &params(WallDensity::Exact));
             assert_eq!((density, none), (without, 0.0));
             let d = dist(p);
-            let expected = if d < r {
-                0.4 * RHO0 * (1.0 - d / r).powi(2)
-            } else {
-                0.0
-            };
+            let expected = 0.4 * RHO0 * integral(p);
             assert!(
                 (contact - expected).abs() < 1e-3 * RHO0 * 0.4,
                 "at {p} (distance {:.3} r): contact {contact} against {expected}",

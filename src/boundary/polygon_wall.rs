@@ -184,7 +184,7 @@ fn sample_plane(
     }
     .unwrap_or_else(|| WallWeights::of_plane(d, normal, h, rho0, kernel)); // SPEC eq. 8-10
     if params.wall_contact && d < params.radius + boundary.voxel_size() as f32 {
-        add_contact_weight(&mut weights, boundary, p, params);
+        add_contact_weight(&mut weights, boundary, exact, p, params);
     }
     PlaneSample {
         d,
@@ -195,28 +195,40 @@ fn sample_plane(
     }
 }
 
-/// (M18), DFSPH's wall contact weight: closer than the lattice's wall distance r to the mesh
-/// (distance `dist`, unit `away` from its nearest point to `p`), a particle's density
-/// constraint gains C = [`CONTACT_STIFFNESS`] rho0 (1 - dist / r)^2 and its gradient, so that
-/// a wall layer pressed toward the wall gains density and the density solve holds it (the
-/// exact (M15) weight alone stays flat along the normal, docs/dfsph.md); the reported density
-/// leaves C out. Zero at r, where a lattice laid against the wall sits, so a start lattice is
-/// constrained as it was without it. A voxel finer than r cuts the reach to the voxel
+/// (M18), DFSPH's wall contact weight: within the lattice's wall distance r of the mesh, a
+/// particle's density constraint gains C = [`CONTACT_STIFFNESS`] rho0 times the contact
+/// integral of the surface near it ([`ExactSolid::contact`]; (1 - d / r)^2 at distance d from
+/// a plane) and its gradient, so that a wall layer pressed toward the wall gains density and
+/// the density solve holds it (the exact (M15) weight alone stays flat along the normal,
+/// docs/dfsph.md); the reported density leaves C out. Zero at r, where a lattice laid against
+/// the wall sits, so a start lattice is constrained as it was without it. A wall without an
+/// exact solid (a shell, `wall_density` other than `"exact"`) takes (1 - d / r)^2 of the
+/// distance d to the nearest surface point, whose reach a voxel finer than r cuts to the voxel
 /// ([`DiscreteBoundary::surface_near`] looks within one).
 fn add_contact_weight(
     weights: &mut WallWeights,
     boundary: &DiscreteBoundary,
+    exact: Option<&ExactSolid>,
     p: Vec3A,
     params: &Params,
 ) {
-    let reach = params.radius.min(boundary.voxel_size() as f32);
-    let Some((dist, away)) = boundary.surface_near(p, reach) else {
-        return;
+    let (weight, grad) = match exact {
+        Some(exact) => {
+            let contact = exact.contact(boundary.mesh(), p, params.radius as f64);
+            (contact.weight as f32, contact.gradient.as_vec3a())
+        }
+        None => {
+            let reach = params.radius.min(boundary.voxel_size() as f32);
+            let Some((dist, away)) = boundary.surface_near(p, reach) else {
+                return;
+            };
+            let u = 1.0 - dist / reach;
+            (u * u, -away * (2.0 * u / reach))
+        }
     };
-    let u = 1.0 - dist / reach;
     let c = CONTACT_STIFFNESS * params.rho0;
-    weights.contact = c * u * u;
-    weights.contact_grad = -away * (2.0 * c * u / reach);
+    weights.contact = c * weight;
+    weights.contact_grad = grad * c;
     weights.density_grad += weights.contact_grad;
 }
 

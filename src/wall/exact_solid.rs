@@ -9,6 +9,7 @@ use super::mesh::TriMesh;
 use super::near_faces::{CellFaces, NearFaces};
 use super::solid_integral::{solid_integral, SolidIntegral};
 use super::solid_union::{MovingCut, UnionPatch, WallSolid};
+use super::surface_contact::{surface_contact, SurfaceContact};
 use crate::sph::kernels::DensityKernel;
 
 /// One wall's faces for the exact density.
@@ -81,6 +82,30 @@ impl ExactSolid {
             CellFaces::Several(list) => {
                 let faces = list.iter().map(|&t| mesh.corners(t));
                 Seen::Solid(solid_integral(q, h, kernel, faces.chain(patched)))
+            }
+        }
+    }
+
+    /// DFSPH's contact integral ((M18), [`surface_contact`]) of the owned solid's faces within
+    /// `reach` of `p` (body frame; `mesh` is the wall's). A moving wall's patch is left out:
+    /// the faces it would drop lie inside a static solid, behind the surface the particle
+    /// faces.
+    pub fn contact(&self, mesh: &TriMesh, p: Vec3A, reach: f64) -> SurfaceContact {
+        let mesh = self.surface.as_ref().unwrap_or(mesh);
+        let q = p.as_dvec3();
+        match self.near.at(p) {
+            CellFaces::None => SurfaceContact::default(),
+            CellFaces::Plane(t) => {
+                let normal = mesh.triangle_normal(t);
+                let d = (q - mesh.corners(t)[0]).dot(normal);
+                let u = (1.0 - d.abs() / reach).max(0.0);
+                SurfaceContact {
+                    weight: u * u,
+                    gradient: normal * (-2.0 * u / reach * d.signum()),
+                }
+            }
+            CellFaces::Several(list) => {
+                surface_contact(q, reach, list.iter().map(|&t| mesh.corners(t)))
             }
         }
     }

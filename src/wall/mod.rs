@@ -11,7 +11,8 @@
 //! `solid_integral` (the exact wall density; `cubic_spline_faces` its faces for DFSPH's kernel), `near_faces` (the faces it sums per cell),
 //! `solid_union` (the union of overlapping solids it integrates over; `convex_part` clips
 //! faces against a convex component), `exact_solid` (one
-//! wall's faces for it).
+//! wall's faces for it), `surface_contact` (DFSPH's contact weight, an integral over the
+//! faces near a particle).
 
 pub mod blend;
 pub mod boundary;
@@ -30,6 +31,7 @@ pub mod planes;
 pub mod reach;
 pub mod solid_integral;
 pub mod solid_union;
+pub mod surface_contact;
 pub mod topology;
 pub mod voxelizer;
 pub mod weights;
