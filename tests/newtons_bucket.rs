@@ -303,7 +303,7 @@ both_solvers!(
     water_under_the_surface_turns_at_the_buckets_rate,
     #[ignore = "fails: the water within h of the surface turns at 1.052 omega (1.047-1.062 in samples over 0.5-2 s; 1.067 at r = 1 mm): SPEC eq. 7's viscosity, mu sum m (v_j - v_i) / rho_j lap W, is not a central force, and where the neighbourhood is cut by the sloped surface a rigid rotation gets a forward push of 0.7-1.6 m/s^2, growing with the slope (0 in the bulk); see docs/validation.md"]
     newtons_bucket_water_under_the_surface_turns_at_the_buckets_rate,
-    #[ignore = "fails with DFSPH: the water within h of the surface turns at 1.046 omega over 0.5-1.0 s (1.045 before the contact limit (M20), 1.041 before the wall contact weight (M18)) (the same viscosity as WCSPH's); see docs/validation.md"]
+    #[ignore = "fails with DFSPH: the water within h of the surface turns at 1.047 omega over 0.5-1.0 s (1.046 with the nearest-point contact weight, 1.045 before the contact limit (M20), 1.041 before the wall contact weight (M18)) (the same viscosity as WCSPH's); see docs/validation.md"]
     newtons_bucket_water_under_the_surface_turns_at_the_buckets_rate_dfsph,
 );
 
@@ -325,6 +325,7 @@ both_solvers!(
     curvature_its_rotation_implies,
     #[ignore = "fails: 0.951 (surface 0.994, implied 1.045; 0.977 at r = 1 mm): WCSPH's unpressured surface layer is thinner where the surface is steep (top particles at 870 kg/m^3 and no pressure near the axis, 984 kg/m^3 and rho0 g x 1.3 mm at 30 mm), so the isobars 4 and 16 mm deep come 0.48 and 0.64 mm closer to the surface from r = 4 to 32 mm; see docs/validation.md"]
     newtons_bucket_surface_has_the_curvature_its_rotation_implies,
-    #[ignore = "fails with DFSPH: 0.963 (surface 0.984 of omega^2 / 2g, implied 1.022; 0.957 before the contact limit (M20), 0.985 before the wall contact weight (M18)): the water turns 0.9 % faster than the bucket, the surface does not follow; see docs/dfsph.md"]
+    /// DFSPH passes (0.996: surface 1.014, implied 1.018) since the contact weight is an
+    /// integral over the bucket's faces; it read 0.963 with the nearest-point form.
     newtons_bucket_surface_has_the_curvature_its_rotation_implies_dfsph,
 );
