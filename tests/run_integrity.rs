@@ -270,3 +270,33 @@ fn unstable_runs_and_unstable_steps_are_refused() {
     read_frame(&dir.join("b/frames/frame_00000.ply")).expect("frame 0 is kept");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// DFSPH's pressure is implicit, so a fixed step is checked against its viscous bound (M22)
+/// only: 4 ms runs in a water tank (WCSPH's h / c at the automatic sound speed, 2 ms, does not
+/// bind it), and is refused for a fluid of 200 Pa s (the bound 0.59 ms).
+#[test]
+fn dfsph_fixed_steps_are_checked_against_the_viscous_bound() {
+    let dir = temp("dfsph-fixed");
+    let tank = |mu: f64| {
+        format!(
+            "[simulation]\nparticle_radius = 0.01\nduration = 0.02\nsolver = \"dfsph\"\n\
+             time_step = 0.004\n[fluid]\nviscosity = {mu}\n\
+             [[fluid_block]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.2, 0.2, 0.2]\n\
+             [[wall]]\nbox = {{ min = [0.0, 0.0, 0.0], max = [0.2, 0.2, 0.3] }}\n"
+        )
+    };
+    let out = run(&scene_in(&dir, &tank(0.001)), &dir.join("water"), &[]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = run(&scene_in(&dir, &tank(200.0)), &dir.join("viscous"), &[]);
+    let message = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        message.contains("time_step") && message.contains("(M22)"),
+        "{message}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -22,7 +22,8 @@ use crate::output::run_record::{prepare_output_dir, RunRecord, RunStatus};
 use crate::output::series::{FrameFormat, FrameSeries, SeriesOptions};
 use crate::output::walls::WallsJson;
 use crate::scene::Scene;
-use crate::sph::time_step::stable_time_step;
+use crate::sph::params::SolverKind;
+use crate::sph::time_step::{lattice_viscous_rate, stable_time_step, viscous_step_bound};
 use crate::world::Simulation;
 use checkpoint::{read_checkpoint, write_checkpoint, CheckpointHeader};
 use summary::{FrameStats, Summary};
@@ -288,28 +289,43 @@ pub(crate) fn check_physical(sim: &Simulation) -> Result<()> {
     )
 }
 
-/// A fixed `time_step` must be below the stable limits of docs/method.md (M8) at CFL number 1:
-/// h / (c + fastest start or wall speed) and the viscous limit.
+/// A fixed `time_step` must be below the stable limits: for WCSPH those of docs/method.md (M8)
+/// at CFL number 1, h / (c + fastest start or wall speed) and the viscous limit; for DFSPH,
+/// whose pressure is implicit, the viscous bound (M22) on the rest lattice (the sound speed
+/// does not bound its step).
 fn check_fixed_step(sim: &Simulation) -> Result<()> {
     let solver = &sim.solver;
     let Some(dt) = solver.params.fixed_dt else {
         return Ok(());
     };
-    let mut limits = solver.params.clone();
-    (limits.fixed_dt, limits.cfl) = (None, 1.0);
-    let wall_speed = solver
-        .walls
-        .iter()
-        .map(|w| w.max_speed(f64::INFINITY) as f32)
-        .fold(0.0, f32::max);
-    let limit = stable_time_step(&limits, &solver.particles, wall_speed);
+    let (limit, bound) = if solver.pressure_solver_name() == SolverKind::Dfsph.name() {
+        (
+            viscous_step_bound(lattice_viscous_rate(&solver.params)),
+            "DFSPH's viscous bound 1 / sum_j mu m lap W / rho0^2 on the rest lattice, \
+             docs/method.md (M22)"
+                .to_string(),
+        )
+    } else {
+        let mut limits = solver.params.clone();
+        (limits.fixed_dt, limits.cfl) = (None, 1.0);
+        let wall_speed = solver
+            .walls
+            .iter()
+            .map(|w| w.max_speed(f64::INFINITY) as f32)
+            .fold(0.0, f32::max);
+        (
+            stable_time_step(&limits, &solver.particles, wall_speed),
+            format!(
+                "h / (c + v_max) with h = {} m, c = {} m/s, or the viscous limit 0.125 h^2 \
+                 rho0 / mu",
+                solver.params.h, solver.params.sound_speed
+            ),
+        )
+    };
     ensure!(
         dt <= limit,
-        "simulation.time_step = {dt} s is above the stable limit {limit:.3e} s (h / (c + v_max) \
-         with h = {} m, c = {} m/s, or the viscous limit 0.125 h^2 rho0 / mu); use a smaller \
-         time_step or \"auto\"",
-        solver.params.h,
-        solver.params.sound_speed
+        "simulation.time_step = {dt} s is above the stable limit {limit:.3e} s ({bound}); use a \
+         smaller time_step or \"auto\""
     );
     Ok(())
 }

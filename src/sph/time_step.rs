@@ -4,6 +4,7 @@
 
 use rayon::prelude::*;
 
+use super::kernels::ViscosityLaplacian;
 use super::params::Params;
 use super::particles::Particles;
 
@@ -63,6 +64,27 @@ pub fn viscous_step_bound(rate: f32) -> f32 {
     1.0 / rate.max(1e-12)
 }
 
+/// SPEC eq. 7's coupling sum of a particle on the rest lattice (spacing 2r, every neighbour at
+/// rho0): sum_j mu m lap W(r_ij) / rho0^2, the rate [`viscous_step_bound`] takes before any
+/// packing exists (a fixed DFSPH step is checked against it). A denser packing sums more.
+pub fn lattice_viscous_rate(params: &Params) -> f32 {
+    let (s, h) = (2.0 * params.radius, params.h);
+    let lap = ViscosityLaplacian::new(h);
+    let n = (h / s).ceil() as i32;
+    let mut sum = 0.0;
+    for x in -n..=n {
+        for y in -n..=n {
+            for z in -n..=n {
+                if (x, y, z) != (0, 0, 0) {
+                    let r = s * ((x * x + y * y + z * z) as f32).sqrt();
+                    sum += lap.lap(r);
+                }
+            }
+        }
+    }
+    params.mu * params.mass * sum / (params.rho0 * params.rho0)
+}
+
 /// The step of a rule `rule` that must end by `max_dt` (a frame; docs/method.md (M21)): when
 /// the frame is at most [`EQUAL_STEPS_WITHIN`] rules away, the interval split into the fewest
 /// equal steps no longer than the rule (within [`LANDING_SLACK`], so that a rule that divides
@@ -95,6 +117,20 @@ const EQUAL_STEPS_WITHIN: f32 = 64.0;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// (M22) on the rest lattice is 0.297 (2r)^2 / nu, the Gershgorin bound that
+    /// docs/figures/viscous_step_lattice.py computes independently, with the lattice's mass
+    /// rho0 (2r)^3 / S (M9).
+    #[test]
+    fn the_lattice_viscous_bound_is_the_figure_scripts() {
+        let mut params = crate::sph::params::test_params(0.04);
+        let s = 2.0 * params.radius;
+        params.mass = params.rho0 * s * s * s / 1.0098;
+        params.mu = 20.0;
+        let nu = params.mu / params.rho0;
+        let bound = viscous_step_bound(lattice_viscous_rate(&params)) * nu / (s * s);
+        assert!((bound - 0.297).abs() < 0.002, "{bound} (2r)^2 / nu");
+    }
 
     /// Steps of `rule` from 0 to `frame` as `polywall run` takes them (f32 steps, f64 time,
     /// done within 1e-9 s): the steps' lengths.
