@@ -198,7 +198,7 @@ fn dfsph_tank_with_reconstructed_walls_is_held_and_at_rest() {
 }
 
 #[test]
-#[ignore = "not a stable measure: one snapshot of poly6's column, whose bulk fit at the floor scatters by 0.06-0.11 (std) between snapshots 0.05 s apart at the default max_density_error; it reads 1.040 rho0 g H at 2 s (0.947 with the nearest-point contact weight, 0.899 before the contact limit (M20), 0.962 before the wall contact weight (M18)); see docs/dfsph.md"]
+#[ignore = "not a stable measure: one snapshot of poly6's column, whose bulk fit at the floor scatters by 0.05-0.11 (std, in the frames of `polywall run` of this tank) between snapshots at the default max_density_error; it reads 0.924 rho0 g H at 2 s (0.947 with the nearest-point contact weight, 0.899 before the contact limit (M20), 0.962 before the wall contact weight (M18)); see docs/dfsph.md"]
 fn dfsph_tank_with_reconstructed_walls_is_hydrostatic() {
     tank_is_hydrostatic("reconstructed");
 }

@@ -151,7 +151,7 @@ both_solvers!(
     |s| assert_feature_density(s, Feature::Edge),
     /// Particles within h of two walls (a vertical edge, or where a side meets the floor).
     hydrostatic_tank_has_rest_density_at_edges,
-    #[ignore = "fails with DFSPH: -0.723 % of rho0 over 3.0-3.5 s (-0.694 % with the nearest-point contact weight, -0.725 % before the contact limit (M20), +0.958 % before the wall contact weight (M18)): the density solve holds the wall layer where the constraint's contact weight, which the reported density leaves out, meets the load; see docs/dfsph.md"]
+    #[ignore = "fails with DFSPH: -0.726 % of rho0 over 3.0-3.5 s (-0.694 % with the nearest-point contact weight, -0.725 % before the contact limit (M20), +0.958 % before the wall contact weight (M18)): the density solve holds the wall layer where the constraint's contact weight, which the reported density leaves out, meets the load; see docs/dfsph.md"]
     hydrostatic_tank_has_rest_density_at_edges_dfsph,
 );
 
@@ -160,7 +160,7 @@ both_solvers!(
     /// Particles within h of two sides and the floor (the four floor corners).
     #[ignore = "measured +0.510 % of rho0 (320 samples over 3.0-3.5 s; +0.481 % off the voxel grid), bulk +0.254 %: the exact wall (M15) lifted it from -1.448 %; the floor corners lie deeper than the mean particle, and the wall layer is held by the guard (the weight test)"]
     hydrostatic_tank_has_rest_density_at_corners,
-    #[ignore = "fails with DFSPH: -0.766 % of rho0 over 3.0-3.5 s (-0.822 % with the nearest-point contact weight, -0.836 % before the contact limit (M20), +1.802 % before the wall contact weight (M18)): as at the edges; see docs/dfsph.md"]
+    #[ignore = "fails with DFSPH: -0.735 % of rho0 over 3.0-3.5 s (-0.822 % with the nearest-point contact weight, -0.836 % before the contact limit (M20), +1.802 % before the wall contact weight (M18)): as at the edges; see docs/dfsph.md"]
     hydrostatic_tank_has_rest_density_at_corners_dfsph,
 );
 
@@ -428,7 +428,7 @@ both_solvers!(
     |s| assert_bottom_pressure(settled_window(s)),
     #[ignore = "measured 1.061 rho0 g H over 3.0-3.5 s (1.041 with the blended wall, which passed): the bulk fit extrapolates an 8.3 % too steep gradient (the ignored gradient test) through a wall layer the guard holds up (the ignored weight test: the walls carry 0.53 M g)"]
     hydrostatic_tank_has_hydrostatic_bottom_pressure,
-    #[ignore = "fails with DFSPH: 0.932 rho0 g H over 3.0-3.5 s (0.977 with the nearest-point contact weight): poly6's paired bulk settles 5.2 % below H and its fit reads about the surface's depth, 0.958-0.961 in 0.5 s windows over 1-2.5 s with converged solves (max_density_error 5e-5); at the default 0.05 % the solve's breathing scatters it (0.930-0.977 on main with the tank shifted 0-10 mm or frames at 20 a second); see docs/dfsph.md"]
+    #[ignore = "fails with DFSPH: 0.939 rho0 g H over 3.0-3.5 s (0.977 with the nearest-point contact weight; 0.960 off the voxel grid, which passes): poly6's paired bulk settles 5.5 % below H and its fit reads near the surface's depth, 0.941-0.946 in 0.5 s windows over 1-2.5 s with converged solves (max_density_error 5e-5); at the default 0.05 % the solve's breathing scatters it (0.930-0.977 on main with the tank shifted 0-10 mm or frames at 20 a second); see docs/dfsph.md"]
     hydrostatic_tank_has_hydrostatic_bottom_pressure_dfsph,
 );
 
@@ -437,7 +437,6 @@ both_solvers!(
     /// The same with the tank's walls through voxel centres.
     #[ignore = "measured 1.061 rho0 g H over 3.0-3.5 s (1.049 with the blended wall, which passed): as on the voxel grid"]
     hydrostatic_tank_off_the_voxel_grid_has_hydrostatic_bottom_pressure,
-    #[ignore = "fails with DFSPH: 0.927 rho0 g H over 3.0-3.5 s (0.963 with the nearest-point contact weight): as on the voxel grid"]
     hydrostatic_tank_off_the_voxel_grid_has_hydrostatic_bottom_pressure_dfsph,
 );
 
@@ -503,7 +502,7 @@ fn assert_at_rest(w: &Window) {
 both_solvers!(
     |s| assert_at_rest(settled_window(s)),
     hydrostatic_tank_comes_to_rest,
-    #[ignore = "fails with DFSPH: largest rms speed 0.0218 sqrt(g H) over 3.0-3.5 s (bound 0.01; 0.0277 with the nearest-point contact weight, whose gradient kinks at the edges; 0.0267 before the contact limit (M20), 0.0213 before the wall contact weight (M18)): poly6's paired bulk rattles (the cubic spline's tank rests, tests/dfsph.rs); see docs/validation.md"]
+    #[ignore = "fails with DFSPH: largest rms speed 0.0211 sqrt(g H) over 3.0-3.5 s (bound 0.01; 0.0277 with the nearest-point contact weight, whose gradient kinks at the edges; 0.0267 before the contact limit (M20), 0.0213 before the wall contact weight (M18)): poly6's paired bulk rattles (the cubic spline's tank rests, tests/dfsph.rs); see docs/validation.md"]
     hydrostatic_tank_comes_to_rest_dfsph,
 );
 
@@ -512,7 +511,7 @@ both_solvers!(
     /// The same tank shifted by half a voxel, so that its walls pass through voxel centres: no
     /// alignment of mesh and voxel grid is special for a user's scene.
     hydrostatic_tank_off_the_voxel_grid_comes_to_rest,
-    #[ignore = "fails with DFSPH: largest rms speed 0.0216 sqrt(g H) over 3.0-3.5 s (bound 0.01; 0.0283 with the nearest-point contact weight, 0.0276 before the contact limit (M20), 0.0216 before the wall contact weight (M18)); see docs/validation.md"]
+    #[ignore = "fails with DFSPH: largest rms speed 0.0215 sqrt(g H) over 3.0-3.5 s (bound 0.01; 0.0283 with the nearest-point contact weight, 0.0276 before the contact limit (M20), 0.0216 before the wall contact weight (M18)); see docs/validation.md"]
     hydrostatic_tank_off_the_voxel_grid_comes_to_rest_dfsph,
 );
 
@@ -552,7 +551,7 @@ both_solvers!(
     shipped_tank_comes_to_rest,
     #[ignore = "measured 0.0955 sqrt(g H) largest rms speed over 3.0-3.5 s (0.1045 with the blended wall): at the default artificial viscosity 0.02 the shipped tank still sloshes, 10x the bound"]
     shipped_hydrostatic_tank_comes_to_rest_at_default_settings,
-    #[ignore = "fails with DFSPH: largest rms speed 0.1108 sqrt(g H) over 3.0-3.5 s (bound 0.01; 0.1115 with the nearest-point contact weight, 0.1149 before the contact limit (M20), 0.0931 before the wall contact weight (M18), 0.0492 before the close pairs were separated); see docs/validation.md"]
+    #[ignore = "fails with DFSPH: largest rms speed 0.1115 sqrt(g H) over 3.0-3.5 s (bound 0.01; the same with the nearest-point contact weight, 0.1149 before the contact limit (M20), 0.0931 before the wall contact weight (M18), 0.0492 before the close pairs were separated); see docs/validation.md"]
     shipped_hydrostatic_tank_comes_to_rest_at_default_settings_dfsph,
 );
 

@@ -325,7 +325,7 @@ both_solvers!(
     curvature_its_rotation_implies,
     #[ignore = "fails: 0.951 (surface 0.994, implied 1.045; 0.977 at r = 1 mm): WCSPH's unpressured surface layer is thinner where the surface is steep (top particles at 870 kg/m^3 and no pressure near the axis, 984 kg/m^3 and rho0 g x 1.3 mm at 30 mm), so the isobars 4 and 16 mm deep come 0.48 and 0.64 mm closer to the surface from r = 4 to 32 mm; see docs/validation.md"]
     newtons_bucket_surface_has_the_curvature_its_rotation_implies,
-    /// DFSPH passes (0.996: surface 1.014, implied 1.018) since the contact weight is an
-    /// integral over the bucket's faces; it read 0.963 with the nearest-point form.
+    /// DFSPH passes (0.983: surface 1.003, implied 1.020) since the contact weight comes from
+    /// the bucket's faces' integrals; it read 0.963 with the nearest-point form.
     newtons_bucket_surface_has_the_curvature_its_rotation_implies_dfsph,
 );

@@ -805,9 +805,10 @@ fn touching_and_flush_solids() {
     }
 }
 
-/// (M18), DFSPH's wall contact weight, against its definition: 0.4 rho0 times the integral of
-/// w(t) = (1 - t / r) / (pi r t) over the room's faces within r (a midpoint quadrature over
-/// each face's square around the particle's foot point, here; (1 - d / r)^2 on a lone face),
+/// (M18), DFSPH's wall contact weight, against its definition: 0.4 rho0 times the integrals
+/// of w(t) = (1 - t / r) / (pi r t) over the room's faces within r (a polar midpoint
+/// quadrature around the particle's foot point on each face, here; (1 - d / r)^2 on a lone
+/// face) combined in quadrature, as planes at right angles or facing each other combine,
 /// nothing where no face is within r; the density weight is the same with or without it, and
 /// the gradient is the central difference of density plus contact. At a room's floor, along
 /// its concave edge and in its corner.
@@ -844,7 +845,7 @@ fn the_contact_weight_is_its_definition_near_faces_edges_and_corners() {
     let integral = |p: DVec3| {
         // polar about the foot point: rho d rho / t stays bounded where t is small
         let n = 800;
-        let mut sum = 0.0;
+        let mut squares = 0.0;
         for k in 0..3 {
             let (a, b) = ((k + 1) % 3, (k + 2) % 3);
             for c in [0.0, side] {
@@ -853,6 +854,7 @@ fn the_contact_weight_is_its_definition_near_faces_edges_and_corners() {
                     continue;
                 }
                 let disc = (r * r - s * s).sqrt();
+                let mut sum = 0.0;
                 let (d_rho, d_theta) = (disc / n as f64, std::f64::consts::TAU / n as f64);
                 for i in 0..n {
                     let theta = (i as f64 + 0.5) * d_theta;
@@ -868,9 +870,10 @@ fn the_contact_weight_is_its_definition_near_faces_edges_and_corners() {
                             / (r * r);
                     }
                 }
+                squares += sum * sum;
             }
         }
-        sum
+        squares.sqrt()
     };
     let mut checked = 0;
     for base in [

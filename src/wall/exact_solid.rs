@@ -86,7 +86,7 @@ impl ExactSolid {
         }
     }
 
-    /// DFSPH's contact integral ((M18), [`surface_contact`]) of the owned solid's faces within
+    /// DFSPH's contact weight ((M18), [`surface_contact`]) of the owned solid's faces within
     /// `reach` of `p` (body frame; `mesh` is the wall's). A moving wall's patch is left out:
     /// the faces it would drop lie inside a static solid, behind the surface the particle
     /// faces.

@@ -1,10 +1,10 @@
-//! DFSPH's wall contact weight as an integral over the wall's surface near the particle
-//! (docs/method.md (M18)): C(x) = c0 sum_f int_f w(|y - x|) dA with
-//! w(t) = (1 - t / r) / (pi r t) for t < r, so that a plane at distance d gives
-//! c0 (1 - d / r)^2. Unlike a function of the distance to the nearest surface point, whose
-//! gradient turns by the edge's angle on a concave edge's bisector, the integral is smooth
-//! off the surface: at a crease it counts each face's part within r, on a flat
-//! triangulation it is the plane's.
+//! DFSPH's wall contact weight from the wall's surface near the particle (docs/method.md
+//! (M18)): each plane's integral I_P = int w(|y - x|) dA over its faces within r, with
+//! w(t) = (1 - t / r) / (pi r t), so that a plane at distance d gives (1 - d / r)^2, and the
+//! planes combined as C = c0 sqrt(sum_PQ max(n_P . n_Q, 0) I_P I_Q). Unlike a function of the
+//! distance to the nearest surface point, whose gradient turns by the edge's angle on a
+//! concave edge's bisector, it is smooth off the surface; on a flat triangulation it is the
+//! plane's, across a shallow crease nearly so.
 //!
 //! Each face is a fan of angles around the particle's foot point, every ray's integral in
 //! closed form, and each edge's angle integral in closed form too. Lengths are in units of r
@@ -18,40 +18,97 @@ use super::solid_integral::DEGENERATE;
 /// with respect to the particle's position (1/m).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SurfaceContact {
-    /// sum_f int_f w dA: (1 - d / r)^2 for a plane at distance d.
+    /// (1 - d / r)^2 for a plane at distance d.
     pub weight: f64,
     /// grad_p of `weight` (points away from the surface).
     pub gradient: DVec3,
 }
 
-/// The contact integral of the faces `triangles` (either winding) seen from `p` with reach
-/// `reach`. Exact when `triangles` holds every face within `reach` of `p` (farther faces add
-/// zero); faces are counted from both sides.
+/// One plane's integral of w over its triangles within reach, and the integral's gradient.
+#[derive(Clone, Copy, Debug)]
+struct PlaneContact {
+    normal: DVec3,
+    /// The particle's height above the plane (units of r).
+    height: f64,
+    integral: f64,
+    gradient: DVec3,
+}
+
+/// Triangles count as one plane when their normals agree and the particle's heights above
+/// them do to within this (units of r): a flat face's triangulation, to rounding.
+const COPLANAR: f64 = 1e-9;
+
+/// The contact weight of the faces `triangles` (either winding) seen from `p` with reach
+/// `reach`: each plane's integral I_P of w over its triangles, the planes combined as
+/// sqrt(sum_PQ max(n_P . n_Q, 0) I_P I_Q), so that coplanar and shallowly creased faces add
+/// (a near-flat triangulation is nearly its plane) and perpendicular or opposite planes add in
+/// quadrature (docs/method.md (M18)). Exact when `triangles` holds every face within `reach` of
+/// `p` (farther faces add zero); faces count from both sides.
 pub fn surface_contact(
     p: DVec3,
     reach: f64,
     triangles: impl Iterator<Item = [DVec3; 3]>,
 ) -> SurfaceContact {
-    let (mut weight, mut gradient) = (0.0, DVec3::ZERO);
-    for tri in triangles {
-        let (w, g) = face_contact(tri.map(|v| (v - p) / reach));
-        weight += w;
-        gradient += g;
+    let planes = plane_contacts(p, reach, triangles);
+    let (mut square, mut half_grad) = (0.0, DVec3::ZERO);
+    for a in &planes {
+        for b in &planes {
+            let cos = a.normal.dot(b.normal).max(0.0);
+            square += cos * a.integral * b.integral;
+            half_grad += a.gradient * (cos * b.integral);
+        }
     }
+    let weight = square.sqrt();
     SurfaceContact {
         weight,
-        gradient: gradient / reach,
+        gradient: if weight > 0.0 {
+            half_grad / (weight * reach)
+        } else {
+            DVec3::ZERO
+        },
     }
 }
 
-/// One triangle's share `(int_f w dA, its gradient)`, `v` relative to the particle (units of
-/// r).
-fn face_contact(v: [DVec3; 3]) -> (f64, DVec3) {
+/// The planes of `triangles` within reach of `p`, each with its triangles' integral of w and
+/// its gradient (units of r).
+fn plane_contacts(
+    p: DVec3,
+    reach: f64,
+    triangles: impl Iterator<Item = [DVec3; 3]>,
+) -> Vec<PlaneContact> {
+    let mut planes: Vec<PlaneContact> = Vec::new();
+    for tri in triangles {
+        let v = tri.map(|v| (v - p) / reach);
+        let Some((normal, height, integral, gradient)) = face_contact(v) else {
+            continue;
+        };
+        let same = planes.iter_mut().find(|q| {
+            q.normal.dot(normal) > 1.0 - COPLANAR && (q.height - height).abs() < COPLANAR
+        });
+        match same {
+            Some(q) => {
+                q.integral += integral;
+                q.gradient += gradient;
+            }
+            None => planes.push(PlaneContact {
+                normal,
+                height,
+                integral,
+                gradient,
+            }),
+        }
+    }
+    planes
+}
+
+/// One triangle's (normal, the particle's height above it, int_f w dA, its gradient), `v`
+/// relative to the particle (units of r); `None` beyond reach.
+fn face_contact(v: [DVec3; 3]) -> Option<(DVec3, f64, f64, DVec3)> {
     let normal = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero();
     // the particle's height above the face's plane
     let s = -normal.dot(v[0]);
     if s.abs() >= 1.0 || normal == DVec3::ZERO {
-        return (0.0, DVec3::ZERO);
+        return None;
     }
     let (mut weight, mut along_normal, mut in_plane) = (0.0, 0.0, DVec3::ZERO);
     for k in 0..3 {
@@ -61,7 +118,12 @@ fn face_contact(v: [DVec3; 3]) -> (f64, DVec3) {
         in_plane += edge.in_plane;
     }
     let pi = std::f64::consts::PI;
-    (weight / pi, (normal * along_normal + in_plane) / pi)
+    Some((
+        normal,
+        s,
+        weight / pi,
+        (normal * along_normal + in_plane) / pi,
+    ))
 }
 
 /// An edge's terms of its face (times pi).
@@ -224,11 +286,31 @@ mod tests {
         // each at the corner and, shifted along y, at the edge alone
         for (mesh, flip) in [(&room, 1.0), (&cube, -1.0)] {
             let tris = triangles(mesh);
+            // the triangles by plane (normal and offset), for the quadrature
+            let mut faces: Vec<Vec<[DVec3; 3]>> = Vec::new();
+            for (t, tri) in tris.iter().enumerate() {
+                let n = mesh.triangle_normal(t as u32);
+                let same = faces.iter_mut().find(|f| {
+                    let m = (f[0][1] - f[0][0]).cross(f[0][2] - f[0][0]).normalize();
+                    m.dot(n) > 0.999 && (tri[0] - f[0][0]).dot(n).abs() < 1e-12
+                });
+                match same {
+                    Some(f) => f.push(*tri),
+                    None => faces.push(vec![*tri]),
+                }
+            }
+            assert_eq!(faces.len(), 6);
             for q in near {
                 for shift in [0.0, 0.15] {
                     let p = DVec3::new(q[0], flip * (q[1] + shift), q[2]);
                     let got = surface_contact(p, r, tris.iter().copied());
-                    let want = brute_force(p, r, &tris);
+                    // the box's six planes meet at right angles or face each other: they
+                    // combine in quadrature
+                    let want = faces
+                        .iter()
+                        .map(|f| brute_force(p, r, f).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
                     assert!(
                         (got.weight - want).abs() < 2e-3 * want.max(0.1),
                         "{p}: {} vs {want}",
@@ -246,6 +328,29 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    /// Across a shallow crease (two planes 1 deg apart) the weight is nearly the plane's: the
+    /// faces' integrals add (in quadrature they would dip to 0.71 of it over the crease).
+    #[test]
+    fn a_shallow_crease_is_nearly_its_plane() {
+        let r = 0.01;
+        let tilt = 1f64.to_radians();
+        // z = 0 for x < 0, rising at 1 deg for x > 0 (a concave crease along y)
+        let up = |x: f64| DVec3::new(x * tilt.cos(), 0.0, x * tilt.sin());
+        let y = DVec3::Y;
+        let (a, b) = (up(0.0), up(1.0));
+        let (c, d) = (DVec3::new(-1.0, 0.0, 0.0), DVec3::ZERO);
+        let tris = [
+            [c - y, d - y, d + y],
+            [c - y, d + y, c + y],
+            [a - y, b - y, b + y],
+            [a - y, b + y, a + y],
+        ];
+        for x in [-0.004, -0.001, 0.0, 0.001, 0.004] {
+            let got = surface_contact(DVec3::new(x, 0.0013, 0.5 * r), r, tris.into_iter());
+            assert!((got.weight - 0.25).abs() < 0.01, "{x}: {got:?}");
         }
     }
 
