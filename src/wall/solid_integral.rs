@@ -195,7 +195,7 @@ fn powers_integral(l2: f64, t: f64) -> [f64; 4] {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::sph::kernels::Kernels;
     use crate::wall::{cubic_spline_faces, weights, TriMesh};
@@ -214,7 +214,7 @@ mod tests {
     }
 
     /// A big square (two triangles) at z = 0 with the solid below.
-    fn floor(size: f64) -> Vec<[DVec3; 3]> {
+    pub(crate) fn floor(size: f64) -> Vec<[DVec3; 3]> {
         let c = |x: f64, y: f64| DVec3::new(x * size, y * size, 0.0);
         vec![
             [c(-1.0, -1.0), c(1.0, -1.0), c(1.0, 1.0)],
@@ -282,7 +282,7 @@ mod tests {
         sum * dx * dx * dx
     }
 
-    fn triangles(mesh: &TriMesh) -> Vec<[DVec3; 3]> {
+    pub(crate) fn triangles(mesh: &TriMesh) -> Vec<[DVec3; 3]> {
         (0..mesh.triangles.len() as u32)
             .map(|t| mesh.corners(t))
             .collect()

@@ -197,16 +197,8 @@ fn edge_contact(start: DVec3, end: DVec3, normal: DVec3, s: f64) -> EdgeContact 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::wall::solid_integral::tests::{floor, triangles};
     use crate::wall::TriMesh;
-
-    /// A big square (two triangles) at z = 0.
-    fn floor(size: f64) -> Vec<[DVec3; 3]> {
-        let c = |x: f64, y: f64| DVec3::new(x * size, y * size, 0.0);
-        vec![
-            [c(-1.0, -1.0), c(1.0, -1.0), c(1.0, 1.0)],
-            [c(-1.0, -1.0), c(1.0, 1.0), c(-1.0, 1.0)],
-        ]
-    }
 
     #[test]
     fn a_plane_gives_the_distance_law() {
@@ -260,12 +252,6 @@ mod tests {
             }
         }
         sum
-    }
-
-    fn triangles(mesh: &TriMesh) -> Vec<[DVec3; 3]> {
-        (0..mesh.triangles.len() as u32)
-            .map(|t| mesh.corners(t))
-            .collect()
     }
 
     /// Near a room's corner at the origin (concave) and a cube's (convex): quadrature for the
