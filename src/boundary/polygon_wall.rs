@@ -198,9 +198,9 @@ fn sample_plane(
 /// (M18), DFSPH's wall contact weight: within the lattice's wall distance r of the mesh, a
 /// particle's density constraint gains C = [`CONTACT_STIFFNESS`] rho0 times the contact
 /// weight of the surface near it, its planes' integrals combined ([`ExactSolid::contact`];
-/// (1 - d / r)^2 at distance d from a plane) and its gradient, so that a wall layer pressed toward the wall gains density and
-/// the density solve holds it (the exact (M15) weight alone stays flat along the normal,
-/// docs/dfsph.md); the reported density leaves C out. Zero at r, where a lattice laid against
+/// (1 - d / r)^2 at distance d from a plane), and its gradient, so that a wall layer pressed
+/// toward the wall gains density and the density solve holds it (the exact (M15) weight
+/// alone stays flat along the normal, docs/dfsph.md); the reported density leaves C out. Zero at r, where a lattice laid against
 /// the wall sits, so a start lattice is constrained as it was without it. A wall without an
 /// exact solid (a shell, `wall_density` other than `"exact"`) takes (1 - d / r)^2 of the
 /// distance d to the nearest surface point, whose reach a voxel finer than r cuts to the voxel

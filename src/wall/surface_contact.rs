@@ -167,7 +167,7 @@ fn edge_contact(start: DVec3, end: DVec3, normal: DVec3, s: f64) -> EdgeContact 
     if let Some((c0, c1)) = inside.filter(|_| a2 > DEGENERATE * DEGENERATE) {
         let a = a2.sqrt();
         let line = |t: f64| (t / a).asinh() - t; // int (1 / t_e - 1) d tau
-        edge.in_plane = -e.cross(normal) * (line(c1) - line(c0));
+        edge.in_plane = inward * (line(c1) - line(c0));
     }
     if l.abs() < DEGENERATE {
         // seen edge-on from the foot point: the edge subtends no angle
