@@ -14,6 +14,7 @@
 
 mod close_pairs;
 pub mod dfsph;
+mod non_pressure;
 mod solve_settings;
 mod wall_terms;
 pub mod wcsph;
