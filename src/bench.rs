@@ -321,6 +321,9 @@ impl BenchReport {
                 self.density_iterations_per_step, self.divergence_iterations_per_step
             );
         }
+        if let Some(stages) = &p.dfsph {
+            stages.report_lines().iter().for_each(|l| println!("  {l}"));
+        }
         println!(
             "peak RSS {:.1} MB = {:.0} bytes per particle (set-up {:.0}, steps {:.0}), {:.0} after the steps; load {}",
             self.peak_rss_bytes as f64 / 1e6,

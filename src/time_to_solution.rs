@@ -159,5 +159,8 @@ impl TimeToSolutionReport {
             self.close_pairs_per_particle_step,
             self.load_average
         );
+        if let Some(stages) = &self.seconds_per_step_by_phase.dfsph {
+            stages.report_lines().iter().for_each(|l| println!("{l}"));
+        }
     }
 }

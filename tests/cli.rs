@@ -325,8 +325,9 @@ fn bench_reports_the_peer_dam_break_as_json() {
 
 /// `polywall bench --time-to-solution` runs the dam break for `--duration` s with CFL steps: at
 /// most `max_time_step` (5 ms) each, DFSPH's solves making at least their minimum iterations
-/// (2 and 1), the mean compression no larger than the largest; WCSPH reports no iterations. A
-/// bad duration is one error line.
+/// (2 and 1), the mean compression no larger than the largest, its forces timed by stage and
+/// its passes over the pairs counted; WCSPH reports no iterations and no stages. A bad
+/// duration is one error line.
 #[test]
 fn bench_time_to_solution_reports_steps_iterations_and_accuracy() {
     let run = |solver: &str| {
@@ -358,9 +359,26 @@ fn bench_time_to_solution_reports_steps_iterations_and_accuracy() {
         dfsph["max_density_error"].as_f64().unwrap(),
     );
     assert!((0.0..=max).contains(&mean), "{dfsph}");
+    // DFSPH's stages split its forces phase, and its passes over the pairs follow from its
+    // iterations: a solve makes 2 + its iterations source passes and 1 + its iterations
+    // correction passes (a step cut to a rounding sliver skips the density solve), timed
+    // within the solves
+    let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    let stages = &dfsph["seconds_per_step_by_phase"]["dfsph"];
+    let iterations = f(&dfsph["mean_density_iterations"]) + f(&dfsph["mean_divergence_iterations"]);
+    let slack = 3.0 / f(&dfsph["steps"]);
+    assert!(
+        (f(&stages["source_passes"]) - (4.0 + iterations)).abs() <= slack
+            && (f(&stages["correction_passes"]) - (2.0 + iterations)).abs() <= slack,
+        "{stages} after {iterations} iterations a step"
+    );
+    let solves = f(&stages["divergence_solve"]) + f(&stages["density_solve"]);
+    let passes = f(&stages["source_pass_seconds"]) + f(&stages["correction_pass_seconds"]);
+    assert!(passes > 0.0 && passes <= solves, "{stages}");
     let wcsph = run("wcsph");
     assert_eq!(wcsph["solver"], "wcsph");
     assert_eq!(wcsph["mean_density_iterations"], 0.0);
+    assert!(wcsph["seconds_per_step_by_phase"].get("dfsph").is_none());
 
     let bad = polywall()
         .args(["bench", "--time-to-solution", "--duration", "0"])

@@ -72,6 +72,7 @@ use crate::sph::neighbours::permute;
 use crate::sph::pairs::{auto_budget, PairGeometry, PairList, PairScratch, BLOCK};
 use crate::sph::particles::Particles;
 use crate::sph::time_step::{is_rounding_remainder, landing_step};
+use crate::sph::timings::DfsphStageTimes;
 
 /// 1 / alpha below this (a particle without neighbours or walls): no correction.
 const MIN_DENOMINATOR: f32 = 1e-9;
@@ -115,6 +116,8 @@ pub struct Dfsph {
     /// ([`crate::sph::time_step::viscous_step_bound`]; (M22) says why not (M10)'s).
     viscous_rate: f32,
     stats: SolveStats,
+    /// This step's stage and pass times, added to the run's when it ends.
+    stage_times: DfsphStageTimes,
 }
 
 impl Dfsph {
@@ -215,6 +218,7 @@ impl Dfsph {
     /// The clamped source of `solve` at the current velocities into `self.source`; returns
     /// its mean.
     fn update_source(&mut self, particles: &Particles, ctx: &StepContext, solve: Solve, dt: f32) {
+        let started = Instant::now();
         let (vel, rho) = (&particles.vel, &particles.rho);
         let rho0 = ctx.params.rho0;
         let contact_limit = CONTACT_LIMIT * rho0;
@@ -251,6 +255,8 @@ impl Dfsph {
                     };
                 }
             });
+        self.stage_times.source_passes += 1.0;
+        self.stage_times.source_pass_seconds += started.elapsed().as_secs_f64();
     }
 
     /// p_i = rho_i^2 kappa_i with kappa_i dt the sum of both solves' beta_i this step: each
@@ -275,7 +281,8 @@ impl Dfsph {
     }
 
     /// v_i -= sum_j m c_ij (beta_i + beta_j) grad W_spiky + beta_i grad F_i, with `self.beta`.
-    fn apply_beta(&self, particles: &mut Particles, ctx: &StepContext) {
+    fn apply_beta(&mut self, particles: &mut Particles, ctx: &StepContext) {
+        let started = Instant::now();
         let (beta, wall) = (&self.beta, &self.wall);
         self.pairs
             .blocks(pair_geometry(&particles.pos, ctx))
@@ -292,6 +299,8 @@ impl Dfsph {
                     *v += Vec3A::from(dv) - Vec3A::from(wall.get(i).grad) * bi;
                 }
             });
+        self.stage_times.correction_passes += 1.0;
+        self.stage_times.correction_pass_seconds += started.elapsed().as_secs_f64();
     }
 
     /// One of the two solves, warm-started; returns its iterations and final mean source.
@@ -359,6 +368,21 @@ impl Dfsph {
         }
         (iterations, error / rho0 as f64)
     }
+
+    /// Ends the step's `forces` phase, begun at `start`: the density solve is what the other
+    /// stages leave of it; adds this step's stage times to the run's.
+    fn end_stage_times(&mut self, s: &mut dyn StepStages, start: Instant) {
+        let forces = start.elapsed().as_secs_f64();
+        let st = &mut self.stage_times;
+        st.density_solve = forces - st.divergence_solve - st.non_pressure - st.close_pairs;
+        let timings = s.timings();
+        timings.forces += forces;
+        timings
+            .dfsph
+            .get_or_insert_with(DfsphStageTimes::default)
+            .add(st);
+        *st = DfsphStageTimes::default();
+    }
 }
 
 impl PressureSolver for Dfsph {
@@ -421,14 +445,19 @@ impl PressureSolver for Dfsph {
             let (particles, ctx) = s.split();
             self.solve(particles, &ctx, Solve::Divergence, dt_before)
         };
+        let t2 = Instant::now();
+        self.stage_times.divergence_solve += (t2 - t1).as_secs_f64();
         {
             let (particles, ctx) = s.split();
             self.compute_accelerations(particles, &ctx);
         }
+        let t3 = Instant::now();
+        self.stage_times.non_pressure += (t3 - t2).as_secs_f64();
         let rule = s.cfl_time_step(dt_before, self.viscous_rate);
         let dt = landing_step(rule, max_dt);
         if is_rounding_remainder(rule, dt) {
             // (M21): a solve over a rounding sliver would correct a full step's error at 1 / dt
+            self.end_stage_times(s, t1);
             s.advance_positions(dt, &vec![Vec3A::ZERO; n]);
             return dt;
         }
@@ -444,6 +473,7 @@ impl PressureSolver for Dfsph {
             // density solve sees their shift as a velocity, so it corrects the compression the
             // shift makes within the step, and the shift leaves no velocity behind
             self.shift.resize(n, Vec3A::ZERO);
+            let t4 = Instant::now();
             let Particles { pos, vel, acc, .. } = &mut *particles;
             self.stats.close_pairs += separate_close_pairs(
                 &self.pairs,
@@ -453,6 +483,7 @@ impl PressureSolver for Dfsph {
                 MIN_PAIR_DISTANCE * ctx.params.radius,
                 (&mut self.shift, acc),
             );
+            self.stage_times.close_pairs += t4.elapsed().as_secs_f64();
             vel.par_iter_mut()
                 .zip(acc.par_iter().zip(&self.shift))
                 .with_min_len(1024)
@@ -470,7 +501,7 @@ impl PressureSolver for Dfsph {
                 .for_each(|(v, s)| *v += *s * (-1.0 / dt));
             solved
         };
-        s.timings().forces += t1.elapsed().as_secs_f64();
+        self.end_stage_times(s, t1);
         s.advance_positions(dt, &self.shift);
         self.previous_dt = rule;
         let st = &mut self.stats;
