@@ -108,6 +108,10 @@ enum Command {
         /// poly6).
         #[arg(long, value_enum, requires = "time_to_solution")]
         density_kernel: Option<DensityKernel>,
+        /// With --time-to-solution: whether DFSPH's density solve is warm-started ([simulation]
+        /// density_warm_start; default true).
+        #[arg(long, requires = "time_to_solution")]
+        density_warm_start: Option<bool>,
     },
     /// Draw PNG pictures of a run's frames: DIR/render/<view>_NNNNN.png (default: the last frame).
     Render {
@@ -196,6 +200,7 @@ fn real_main() -> Result<ExitCode> {
             duration,
             cfl,
             density_kernel,
+            density_warm_start,
         } => {
             init_threads(threads)?;
             if time_to_solution {
@@ -203,6 +208,7 @@ fn real_main() -> Result<ExitCode> {
                     particles,
                     solver: solver.unwrap_or(SolverKind::Dfsph),
                     density_kernel: density_kernel.unwrap_or_default(),
+                    density_warm_start: density_warm_start.unwrap_or(true),
                     duration,
                     cfl,
                     pair_cache_mb,

@@ -29,6 +29,8 @@ pub struct TimeToSolutionOptions {
     pub solver: SolverKind,
     /// The density kernel (`[simulation] density_kernel`).
     pub density_kernel: DensityKernel,
+    /// `[simulation] density_warm_start`.
+    pub density_warm_start: bool,
     /// Simulated seconds.
     pub duration: f64,
     /// CFL number; `None`: the solver's default (the peer's rule for DFSPH).
@@ -41,6 +43,7 @@ pub struct TimeToSolutionOptions {
 pub struct TimeToSolutionReport {
     pub solver: &'static str,
     pub density_kernel: DensityKernel,
+    pub density_warm_start: bool,
     pub particles: usize,
     pub particle_radius: f64,
     pub duration: f64,
@@ -87,6 +90,7 @@ pub fn run_time_to_solution(opts: &TimeToSolutionOptions) -> Result<TimeToSoluti
     let sim_section = &mut scene.simulation;
     sim_section.duration = opts.duration;
     sim_section.density_kernel = opts.density_kernel;
+    sim_section.density_warm_start = opts.density_warm_start;
     if let Some(cfl) = opts.cfl {
         sim_section.cfl = Auto::Value(cfl);
     }
@@ -117,6 +121,7 @@ pub fn run_time_to_solution(opts: &TimeToSolutionOptions) -> Result<TimeToSoluti
     Ok(TimeToSolutionReport {
         solver: sim.solver.pressure_solver_name(),
         density_kernel: opts.density_kernel,
+        density_warm_start: opts.density_warm_start,
         particles: sim.solver.particles.len(),
         particle_radius,
         duration: opts.duration,
@@ -140,8 +145,14 @@ impl TimeToSolutionReport {
     /// Human-readable lines for the terminal.
     pub fn print(&self) {
         println!(
-            "dam break, time to solution: {} particles, r = {:.4} m, {} ({} density kernel), {:.2} s simulated, {} threads",
-            self.particles, self.particle_radius, self.solver, self.density_kernel.name(), self.duration, self.threads
+            "dam break, time to solution: {} particles, r = {:.4} m, {} ({} density kernel{}), {:.2} s simulated, {} threads",
+            self.particles,
+            self.particle_radius,
+            self.solver,
+            self.density_kernel.name(),
+            if self.density_warm_start { "" } else { ", density solve from zero" },
+            self.duration,
+            self.threads
         );
         println!(
             "{:.1} s wall ({:.1} s CPU), {} steps, mean iterations {:.2} (density) / {:.2} (divergence)",

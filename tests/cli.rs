@@ -330,9 +330,10 @@ fn bench_reports_the_peer_dam_break_as_json() {
 /// duration is one error line.
 #[test]
 fn bench_time_to_solution_reports_steps_iterations_and_accuracy() {
-    let run = |solver: &str| {
+    let run = |solver: &str, extra: &[&str]| {
         let out = polywall()
             .args(["bench", "--time-to-solution", "--solver", solver])
+            .args(extra)
             .args([
                 "--particles",
                 "1000",
@@ -348,7 +349,7 @@ fn bench_time_to_solution_reports_steps_iterations_and_accuracy() {
         assert!(out.status.success(), "{stderr}");
         serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
     };
-    let dfsph = run("dfsph");
+    let dfsph = run("dfsph", &[]);
     assert_eq!(dfsph["solver"], "dfsph");
     assert_eq!(dfsph["particles"], 1000);
     assert!(dfsph["steps"].as_u64().unwrap() >= 10, "{dfsph}");
@@ -360,22 +361,26 @@ fn bench_time_to_solution_reports_steps_iterations_and_accuracy() {
     );
     assert!((0.0..=max).contains(&mean), "{dfsph}");
     // DFSPH's stages split its forces phase, and its passes over the pairs follow from its
-    // iterations: a solve makes 2 + its iterations source passes and 1 + its iterations
-    // correction passes (a step cut to a rounding sliver skips the density solve), timed
-    // within the solves
+    // iterations: a warm-started solve makes 2 + its iterations source passes and 1 + its
+    // iterations correction passes, one started from zero a pass of each fewer (a step cut to
+    // a rounding sliver skips the density solve); the passes are timed within the solves
     let f = |v: &serde_json::Value| v.as_f64().unwrap();
-    let stages = &dfsph["seconds_per_step_by_phase"]["dfsph"];
-    let iterations = f(&dfsph["mean_density_iterations"]) + f(&dfsph["mean_divergence_iterations"]);
-    let slack = 3.0 / f(&dfsph["steps"]);
-    assert!(
-        (f(&stages["source_passes"]) - (4.0 + iterations)).abs() <= slack
-            && (f(&stages["correction_passes"]) - (2.0 + iterations)).abs() <= slack,
-        "{stages} after {iterations} iterations a step"
-    );
-    let solves = f(&stages["divergence_solve"]) + f(&stages["density_solve"]);
-    let passes = f(&stages["source_pass_seconds"]) + f(&stages["correction_pass_seconds"]);
-    assert!(passes > 0.0 && passes <= solves, "{stages}");
-    let wcsph = run("wcsph");
+    let cold = run("dfsph", &["--density-warm-start", "false"]);
+    for (report, warm_solves) in [(&dfsph, 2.0), (&cold, 1.0)] {
+        let stages = &report["seconds_per_step_by_phase"]["dfsph"];
+        let iterations =
+            f(&report["mean_density_iterations"]) + f(&report["mean_divergence_iterations"]);
+        let slack = 3.0 / f(&report["steps"]);
+        assert!(
+            (f(&stages["source_passes"]) - (2.0 + warm_solves + iterations)).abs() <= slack
+                && (f(&stages["correction_passes"]) - (warm_solves + iterations)).abs() <= slack,
+            "{stages} after {iterations} iterations a step, {warm_solves} solves warm-started"
+        );
+        let solves = f(&stages["divergence_solve"]) + f(&stages["density_solve"]);
+        let passes = f(&stages["source_pass_seconds"]) + f(&stages["correction_pass_seconds"]);
+        assert!(passes > 0.0 && passes <= solves, "{stages}");
+    }
+    let wcsph = run("wcsph", &[]);
     assert_eq!(wcsph["solver"], "wcsph");
     assert_eq!(wcsph["mean_density_iterations"], 0.0);
     assert!(wcsph["seconds_per_step_by_phase"].get("dfsph").is_none());

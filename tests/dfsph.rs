@@ -239,6 +239,30 @@ fn dfsph_cubic_spline_tank_with_reconstructed_walls_comes_to_rest() {
     assert!(rms < 0.01, "rms speed {rms} m/s");
 }
 
+/// Started from zero each step, the density solve leaves the tank (the cubic spline, the
+/// reconstructed walls) at rest within issue 13's 0.005 m/s at 3 s, its rms speed averaged over
+/// every step of 3.0-3.5 s (docs/method.md (M23)): warm-started, which is the default, it
+/// pushes apart what no longer compresses and the column breathes (0.0056 m/s here).
+#[test]
+fn dfsph_cubic_spline_tank_without_the_density_warm_start_rests_within_issue_13s_target() {
+    let toml = common::dfsph_tank_scene(
+        "density_kernel = \"cubic_spline\"\ndensity_warm_start = false",
+        "",
+    );
+    let mut sim = simulation(&toml, std::path::Path::new("."));
+    run_verbose(&mut sim, 3.0, 0.5);
+    let (mut sum, mut steps) = (0.0, 0.0);
+    while sim.solver.time < 3.5 {
+        sim.step(1.0);
+        let p = &sim.solver.particles;
+        let v2 = p.vel.iter().map(|v| v.length_squared() as f64).sum::<f64>();
+        sum += (v2 / p.len() as f64).sqrt();
+        steps += 1.0;
+    }
+    let rms = sum / steps;
+    assert!(rms < 0.005, "rms speed {rms} m/s over 3.0-3.5 s");
+}
+
 #[test]
 #[ignore = "not a stable measure here: p(0) reads 1.194 rho0 g H with the bulk gradient 6 % shallow (-9,244 Pa/m against -9,810) while the walls carry 0.996 M g; it read 0.857 and 1.017 after earlier changes that touched few particles; see docs/dfsph.md"]
 fn dfsph_tank_with_boundary_particles_is_hydrostatic() {

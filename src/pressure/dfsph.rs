@@ -16,10 +16,10 @@
 //!    lose their approach velocity ([`super::close_pairs`]: the density kernel's gradient in
 //!    both solves fades as r -> 0 and holds no pair apart); the solve below sees the shift as
 //!    a velocity;
-//! 7. the constant-density solve, warm-started, over the step: velocities are corrected until
-//!    the mean predicted compression rho* + C - rho0 (where positive) is below `max_density_error`
-//!    rho0, C the reconstructed walls' contact weight (docs/method.md (M18)), which holds the
-//!    wall layer and which the reported density leaves out;
+//! 7. the constant-density solve, warm-started (or from zero), over the step: velocities are
+//!    corrected until the mean predicted compression rho* + C - rho0 (where positive) is below
+//!    `max_density_error` rho0, C the reconstructed walls' contact weight (docs/method.md
+//!    (M18)), which holds the wall layer and which the reported density leaves out;
 //! 8. x += dt v (+ the pairs' shift) and the guard (a fallback: the solves keep particles off
 //!    the walls).
 //!
@@ -53,7 +53,8 @@
 //! (density), both clamped at 0, and updates v_i -= sum_j m (beta_i + beta_j) grad W +
 //! beta_i grad F_i. The sums of beta (times dt for the density solve, which makes both
 //! independent of dt) warm-start the next step, halved and only where the fluid is
-//! compressing (SPlisHSPlasH's rule). The reported pressure is p_i = rho_i^2 (sum beta) / dt,
+//! compressing (SPlisHSPlasH's rule); `density_warm_start = false` starts the density solve
+//! from zero (docs/method.md (M23)). The reported pressure is p_i = rho_i^2 (sum beta) / dt,
 //! the sum over both solves' beta of the step. (A variant with the spiky gradient and the
 //! (M2)-(M3) moment correction in both operators left a tank at rest with 3x the compression.)
 
@@ -101,8 +102,9 @@ pub struct Dfsph {
     source: Vec<f32>,
     /// beta_i of the running iteration.
     beta: Vec<f32>,
-    /// Warm starts, carried over steps in particle order: the density solve's dt sum beta,
-    /// the divergence solve's sum beta.
+    /// Each solve's sum of beta over the step (its warm start and, both together, the
+    /// reported pressure), carried over steps in particle order: the density solve's dt sum
+    /// beta, the divergence solve's sum beta.
     warm_density: Vec<f32>,
     warm_divergence: Vec<f32>,
     /// The step's neighbour pairs (cached within `pair_cache_mb`).
@@ -121,7 +123,7 @@ pub struct Dfsph {
 }
 
 impl Dfsph {
-    /// Keeps the warm starts with their particles across the sort (`order`: new[i] =
+    /// Keeps the solves' sums of beta with their particles across the sort (`order`: new[i] =
     /// old[order[i]]). Particles added since get none; after removals all start cold.
     fn carry_over(&mut self, order: &[u32], n: usize) {
         for warm in [&mut self.warm_density, &mut self.warm_divergence] {
@@ -261,7 +263,7 @@ impl Dfsph {
 
     /// p_i = rho_i^2 kappa_i with kappa_i dt the sum of both solves' beta_i this step: each
     /// solve's correction is the same pressure operator, so together they are the step's
-    /// pressure impulse (docs/dfsph.md). Needs both solves' warm starts as they are stored
+    /// pressure impulse (docs/dfsph.md). Needs both solves' sums of beta as they are stored
     /// after a step.
     fn set_pressure(&self, particles: &mut Particles, dt: f32) {
         let Particles { pressure, rho, .. } = particles;
@@ -303,7 +305,8 @@ impl Dfsph {
         self.stage_times.correction_pass_seconds += started.elapsed().as_secs_f64();
     }
 
-    /// One of the two solves, warm-started; returns its iterations and final mean source.
+    /// One of the two solves, warm-started unless its settings say not; returns its
+    /// iterations and final mean source.
     fn solve(
         &mut self,
         particles: &mut Particles,
@@ -315,7 +318,7 @@ impl Dfsph {
         let rho0 = prm.rho0;
         let SolveSettings {
             scale,
-            limit,
+            warm_limit,
             tolerance,
             min_iterations,
             stored_scale,
@@ -327,21 +330,25 @@ impl Dfsph {
         warm.resize(particles.len(), 0.0);
         self.update_source(particles, ctx, solve, dt);
         self.beta.resize(particles.len(), 0.0);
-        self.beta
-            .par_iter_mut()
-            .zip(warm.par_iter_mut())
-            .zip(self.source.par_iter())
-            .with_min_len(1024)
-            .for_each(|((beta, w), &s)| {
-                *beta = if s > 0.0 {
-                    0.5 * w.min(limit) / stored_scale
-                } else {
-                    0.0
-                };
-                *w = *beta; // the sum of this step's beta, from the warm start on
-            });
-        self.apply_beta(particles, ctx);
-        self.update_source(particles, ctx, solve, dt);
+        if let Some(limit) = warm_limit {
+            self.beta
+                .par_iter_mut()
+                .zip(warm.par_iter_mut())
+                .zip(self.source.par_iter())
+                .with_min_len(1024)
+                .for_each(|((beta, w), &s)| {
+                    *beta = if s > 0.0 {
+                        0.5 * w.min(limit) / stored_scale
+                    } else {
+                        0.0
+                    };
+                    *w = *beta; // the sum of this step's beta, from the warm start on
+                });
+            self.apply_beta(particles, ctx);
+            self.update_source(particles, ctx, solve, dt);
+        } else {
+            warm.fill(0.0); // the sum of this step's beta, from zero
+        }
         let mut error = self.mean_source();
         let mut iterations = 0;
         while (iterations < min_iterations || error > tolerance)

@@ -1,5 +1,6 @@
-//! What one of DFSPH's two solves iterates with ([`super::dfsph`]): its source's scale, the
-//! warm start's cap and stored scale, its stopping tolerance and least iterations.
+//! What one of DFSPH's two solves iterates with ([`super::dfsph`]): its source's scale, its
+//! warm start's cap (none for a cold start), the stored sum's scale, its stopping tolerance
+//! and least iterations.
 
 use crate::sph::params::Params;
 
@@ -15,12 +16,13 @@ pub enum Solve {
     Density,
 }
 
-/// What one solve iterates with: the factor from the source to beta, the warm start's cap, the
-/// stopping tolerance on the mean source, the least iterations, and the factor the warm start
-/// is stored with (free of dt: sum beta for the divergence solve, dt sum beta for density).
+/// What one solve iterates with: the factor from the source to beta, the warm start's cap
+/// (`None`: the solve starts cold), the stopping tolerance on the mean source, the least
+/// iterations, and the factor the step's sum of beta is stored with (free of dt: sum beta for
+/// the divergence solve, dt sum beta for density).
 pub struct SolveSettings {
     pub scale: f32,
-    pub limit: f32,
+    pub warm_limit: Option<f32>,
     pub tolerance: f64,
     pub min_iterations: u32,
     pub stored_scale: f32,
@@ -32,14 +34,18 @@ impl SolveSettings {
         match solve {
             Solve::Divergence => SolveSettings {
                 scale: 1.0,
-                limit: WARM_LIMIT_DIVERGENCE / rho0,
+                warm_limit: Some(WARM_LIMIT_DIVERGENCE / rho0),
                 tolerance: (prm.dfsph.max_divergence_error * rho0 / dt) as f64,
                 min_iterations: 1,
                 stored_scale: 1.0,
             },
             Solve::Density => SolveSettings {
                 scale: 1.0 / dt,
-                limit: WARM_LIMIT_DENSITY / rho0,
+                // (M23): warm, SPlisHSPlasH's rule, unless `density_warm_start = false`
+                warm_limit: prm
+                    .dfsph
+                    .density_warm_start
+                    .then_some(WARM_LIMIT_DENSITY / rho0),
                 tolerance: (prm.dfsph.max_density_error * rho0) as f64,
                 min_iterations: prm.dfsph.min_iterations,
                 stored_scale: dt,

@@ -71,6 +71,9 @@ pub struct SimulationSpec {
     pub max_divergence_error: f64,
     /// DFSPH: iterations the constant-density solve always makes.
     pub min_iterations: u32,
+    /// DFSPH: whether the constant-density solve starts from half the last step's pressure
+    /// where the fluid compresses (SPlisHSPlasH's warm start) or from zero.
+    pub density_warm_start: bool,
     /// DFSPH: most iterations of either solve.
     pub max_iterations: u32,
     /// DFSPH: upper bound of the CFL step (s).
@@ -106,6 +109,7 @@ impl Default for SimulationSpec {
             max_density_error: 0.0005,
             max_divergence_error: 0.001,
             min_iterations: 2,
+            density_warm_start: true,
             max_iterations: 100,
             max_time_step: 0.005,
             pair_cache_mb: Auto::Auto,

@@ -87,6 +87,8 @@ pub struct DfsphParams {
     pub max_divergence_error: f32,
     /// Iterations the constant-density solve always makes.
     pub min_iterations: u32,
+    /// Whether the constant-density solve is warm-started (docs/method.md (M23)).
+    pub density_warm_start: bool,
     /// Iterations after which either solve stops.
     pub max_iterations: u32,
     /// Upper bound of the CFL step (s).
@@ -103,6 +105,7 @@ impl Default for DfsphParams {
             max_density_error: 0.0005,
             max_divergence_error: 0.001,
             min_iterations: 2,
+            density_warm_start: true,
             max_iterations: 100,
             max_time_step: 0.005,
             pair_cache_bytes: None,

@@ -16,8 +16,9 @@ pub struct PhaseTimes {
 
 /// DFSPH's stages within [`PhaseTimes::forces`], in seconds, and the passes over the step's
 /// pairs within its two solves: each solve's source passes (the density's rate at the current
-/// velocities, 2 + its iterations a step) and correction passes (a velocity change from beta,
-/// 1 + its iterations), counted and timed, the profile issue 13 asks for.
+/// velocities, 2 + its iterations a step, one fewer started from zero) and correction passes
+/// (a velocity change from beta, 1 + its iterations, none for the warm start from zero),
+/// counted and timed, the profile issue 13 asks for.
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 pub struct DfsphStageTimes {
     pub divergence_solve: f64,

@@ -217,6 +217,7 @@ fn make_params(scene: &Scene, res: &Resolution, sound_speed: f64, wall_gap: f64)
             max_density_error: sim.max_density_error as f32,
             max_divergence_error: sim.max_divergence_error as f32,
             min_iterations: sim.min_iterations,
+            density_warm_start: sim.density_warm_start,
             max_iterations: sim.max_iterations,
             max_time_step: sim.max_time_step as f32,
             pair_cache_bytes: match sim.pair_cache_mb {
