@@ -208,7 +208,7 @@ fn real_main() -> Result<ExitCode> {
                     particles,
                     solver: solver.unwrap_or(SolverKind::Dfsph),
                     density_kernel: density_kernel.unwrap_or_default(),
-                    density_warm_start: density_warm_start.unwrap_or(true),
+                    density_warm_start,
                     duration,
                     cfl,
                     pair_cache_mb,

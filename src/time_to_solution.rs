@@ -29,8 +29,8 @@ pub struct TimeToSolutionOptions {
     pub solver: SolverKind,
     /// The density kernel (`[simulation] density_kernel`).
     pub density_kernel: DensityKernel,
-    /// `[simulation] density_warm_start`.
-    pub density_warm_start: bool,
+    /// `[simulation] density_warm_start` (`None`: the scene default).
+    pub density_warm_start: Option<bool>,
     /// Simulated seconds.
     pub duration: f64,
     /// CFL number; `None`: the solver's default (the peer's rule for DFSPH).
@@ -90,7 +90,9 @@ pub fn run_time_to_solution(opts: &TimeToSolutionOptions) -> Result<TimeToSoluti
     let sim_section = &mut scene.simulation;
     sim_section.duration = opts.duration;
     sim_section.density_kernel = opts.density_kernel;
-    sim_section.density_warm_start = opts.density_warm_start;
+    if let Some(warm) = opts.density_warm_start {
+        sim_section.density_warm_start = warm;
+    }
     if let Some(cfl) = opts.cfl {
         sim_section.cfl = Auto::Value(cfl);
     }
@@ -121,7 +123,7 @@ pub fn run_time_to_solution(opts: &TimeToSolutionOptions) -> Result<TimeToSoluti
     Ok(TimeToSolutionReport {
         solver: sim.solver.pressure_solver_name(),
         density_kernel: opts.density_kernel,
-        density_warm_start: opts.density_warm_start,
+        density_warm_start: scene.simulation.density_warm_start,
         particles: sim.solver.particles.len(),
         particle_radius,
         duration: opts.duration,

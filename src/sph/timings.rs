@@ -81,7 +81,7 @@ impl DfsphStageTimes {
     }
 
     /// Seconds per source pass and per correction pass.
-    pub fn seconds_per_pass(&self) -> (f64, f64) {
+    fn seconds_per_pass(&self) -> (f64, f64) {
         (
             self.source_pass_seconds / self.source_passes.max(1.0),
             self.correction_pass_seconds / self.correction_passes.max(1.0),
