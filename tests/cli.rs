@@ -394,3 +394,72 @@ fn bench_time_to_solution_reports_steps_iterations_and_accuracy() {
     assert_eq!(err.lines().count(), 1, "{err}");
     assert!(err.contains("--duration"), "{err}");
 }
+
+/// A dam break of 10,000 particles (more than one chunk of the ordered sums), both solvers; 21
+/// frames, each a sum of the summary's mean compression (rayon's sum of them differed at 2
+/// threads).
+const THREADS_SCENE: &str = r#"
+[simulation]
+particle_radius = 0.005
+duration = 0.04
+frame_rate = 500
+solver = "SOLVER"
+[[fluid_block]]
+min = [0.0, 0.0, 0.0]
+max = [0.2, 0.2, 0.25]
+[[wall]]
+box = { min = [0.0, 0.0, 0.0], max = [0.5, 0.2, 0.3] }
+"#;
+
+/// The thread count changes no bit of a run: frames and the summary's physics (all but its
+/// timings) at 1 and 2 threads are identical (rayon's own sums are not, src/sph/ordered_sum.rs).
+#[test]
+fn a_run_is_the_same_at_one_and_two_threads() {
+    for solver in ["dfsph", "wcsph"] {
+        let dir = temp_dir(&format!("threads_{solver}"));
+        let path = dir.join("scene.toml");
+        std::fs::write(&path, THREADS_SCENE.replace("SOLVER", solver)).unwrap();
+        let run = |threads: &str| {
+            let out = dir.join(format!("out{threads}"));
+            let status = polywall()
+                .args([
+                    "run",
+                    path.to_str().unwrap(),
+                    "--quiet",
+                    "--threads",
+                    threads,
+                ])
+                .arg("--out")
+                .arg(&out)
+                .status()
+                .unwrap();
+            assert!(status.success(), "{solver} at {threads} threads");
+            out
+        };
+        let (one, two) = (run("1"), run("2"));
+        for f in 0..=20 {
+            let frame = format!("frames/frame_{f:05}.ply");
+            let (a, b) = (
+                std::fs::read(one.join(&frame)),
+                std::fs::read(two.join(&frame)),
+            );
+            assert!(a.unwrap() == b.unwrap(), "{solver}: {frame} differs");
+        }
+        let physics = |out: &Path| {
+            let mut s: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                    .unwrap();
+            let s = s.as_object_mut().unwrap();
+            for timing in [
+                "wall_seconds",
+                "particle_steps_per_second",
+                "seconds_per_phase",
+            ] {
+                s.remove(timing);
+            }
+            assert_eq!(s["particles"], 10_000);
+            s.clone()
+        };
+        assert_eq!(physics(&one), physics(&two), "{solver}: summary");
+    }
+}

@@ -70,6 +70,7 @@ use super::wall_terms::{Terms, WallTerms};
 use super::{CarriedState, PressureSolver, SolveStats, StepContext, StepStages};
 use crate::boundary::polygon_wall::CONTACT_LIMIT;
 use crate::sph::neighbours::permute;
+use crate::sph::ordered_sum::ordered_sum;
 use crate::sph::pairs::{auto_budget, PairGeometry, PairList, PairScratch, BLOCK};
 use crate::sph::particles::Particles;
 use crate::sph::time_step::{is_rounding_remainder, landing_step};
@@ -279,7 +280,7 @@ impl Dfsph {
 
     fn mean_source(&self) -> f64 {
         let n = self.source.len().max(1);
-        self.source.par_iter().map(|&s| s as f64).sum::<f64>() / n as f64
+        ordered_sum(&self.source, |&s| s as f64) / n as f64
     }
 
     /// v_i -= sum_j m c_ij (beta_i + beta_j) grad W_spiky + beta_i grad F_i, with `self.beta`.

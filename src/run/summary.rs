@@ -5,6 +5,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::output::run_record::RunStatus;
+use crate::sph::ordered_sum::ordered_sum;
 use crate::sph::timings::PhaseTimes;
 use crate::world::Simulation;
 
@@ -72,11 +73,9 @@ impl FrameStats {
         let rho0 = sim.solver.params.rho0 as f64;
         let rho = sim.solver.densities();
         if !rho.is_empty() {
-            let (sum, max) = rho
-                .par_iter()
-                .map(|&r| (r as f64 / rho0 - 1.0).max(0.0))
-                .fold(|| (0.0, 0.0f64), |a, e| (a.0 + e, a.1.max(e)))
-                .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1.max(b.1)));
+            let compression = |&r: &f32| (r as f64 / rho0 - 1.0).max(0.0);
+            let sum = ordered_sum(rho, compression);
+            let max = rho.par_iter().map(compression).reduce(|| 0.0, f64::max);
             self.sum_mean_error += sum / rho.len() as f64;
             self.max_error = self.max_error.max(max);
         }

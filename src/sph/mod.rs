@@ -5,6 +5,7 @@
 pub mod eos;
 pub mod kernels;
 pub mod neighbours;
+pub mod ordered_sum;
 mod pair_block;
 pub mod pairs;
 pub mod params;
