@@ -10,6 +10,9 @@
 #                                         # steps, polywall DFSPH against the peer's DFSPH with
 #                                         # volume maps and boundary particles (BH_TTS="2 0");
 #                                         # TABLE_ONLY=1 reprints the table of the last runs
+#   CFL=0.4 MODE=tts bash bench/compare.sh  # both at another step rule: polywall --cfl 0.4,
+#                                         # the peer's scene with cflFactor = CFL / 0.4 (its
+#                                         # default 0.5 is polywall's cfl 0.2)
 #
 # The machine may be shared, so the two programs are run alternately (polywall, peer,
 # polywall, peer, ...) with the same warm-up and timed windows as the peer's run_all.sh, both
@@ -59,18 +62,33 @@ if [ "${MODE:-steps}" = tts ] && [ -z "${TABLE_ONLY:-}" ]; then
   for size in $SIZES; do
     case "$size" in small) n=27000 ;; large) n=157464 ;; *) echo "unknown size $size" >&2; exit 1 ;; esac
     for b in $BH; do
-      (cd "$PEERS/splishsplash" && OMP_NUM_THREADS=1 "$PY" sph_run.py prepare "db_${size}_dfsph_bh${b}_cfl" \
+      if [ -n "${CFL:-}" ]; then
+        # the peer's CFL scene at cflFactor = CFL / 0.4, listed in its index as its own scene
+        (cd "$PEERS/splishsplash/scenes" && "$PY" - "db_${size}_dfsph_bh${b}_cfl" "$CFL" <<'PYEOF'
+import json, sys
+base, cfl = sys.argv[1], float(sys.argv[2])
+scene = json.load(open(base + ".json"))
+scene["Configuration"]["cflFactor"] = cfl / 0.4
+json.dump(scene, open(f"{base}_x{sys.argv[2]}.json", "w"), indent=1)
+index = json.load(open("index.json"))
+index[f"{base}_x{sys.argv[2]}"] = index[base]
+json.dump(index, open("index.json", "w"), indent=1)
+PYEOF
+        )
+      fi
+      (cd "$PEERS/splishsplash" && OMP_NUM_THREADS=1 "$PY" sph_run.py prepare "db_${size}_dfsph_bh${b}_cfl${CFL:+_x$CFL}" \
         --out "$OUT/peer_prepare_${size}_bh$b.json" >/dev/null 2>&1) || { echo "peer prepare failed" >&2; exit 1; }
     done
     for thr in $THREADS; do
       for round in $(seq 1 "$ROUNDS"); do
-        tag="${size}_t${thr}_r${round}"
+        tag="${size}_t${thr}_r${round}${CFL:+_cfl$CFL}"
         echo "-- polywall tts $tag  load $(cut -d' ' -f1-3 /proc/loadavg)"
-        "$POLYWALL" bench --time-to-solution --particles "$n" --threads "$thr" --json >"$OUT/tts_polywall_$tag.json"
+        "$POLYWALL" bench --time-to-solution --particles "$n" --threads "$thr" ${CFL:+--cfl "$CFL"} \
+          --json >"$OUT/tts_polywall_$tag.json"
         for b in $BH; do
           echo "-- peer tts bh$b $tag  load $(cut -d' ' -f1-3 /proc/loadavg)"
           (cd "$PEERS/splishsplash" && OMP_NUM_THREADS="$thr" "$PY" sph_run.py series \
-            "db_${size}_dfsph_bh${b}_cfl" --t-end 1.0 --out "$OUT/tts_peer_bh${b}_$tag.json" \
+            "db_${size}_dfsph_bh${b}_cfl${CFL:+_x$CFL}" --t-end 1.0 --out "$OUT/tts_peer_bh${b}_$tag.json" \
             >"$OUT/tts_peer_bh${b}_$tag.log" 2>&1) || { echo "peer run failed: $OUT/tts_peer_bh${b}_$tag.log" >&2; exit 1; }
         done
       done
@@ -79,9 +97,12 @@ if [ "${MODE:-steps}" = tts ] && [ -z "${TABLE_ONLY:-}" ]; then
 fi
 if [ "${MODE:-steps}" = tts ]; then
   BH="${BH_TTS:-2 0}"
-  "$PY" - "$OUT" "$SIZES" "$THREADS" "$ROUNDS" "$BH" <<'PYEOF'
+  "$PY" - "$OUT" "$SIZES" "$THREADS" "$ROUNDS" "$BH" "${CFL:-}" <<'PYEOF'
 import json, sys
 out, sizes, threads, rounds, bhs = sys.argv[1], sys.argv[2].split(), sys.argv[3].split(), int(sys.argv[4]), sys.argv[5].split()
+suffix = f"_cfl{sys.argv[6]}" if sys.argv[6] else ""
+if suffix:
+    print(f"\nstep rule: polywall cfl {sys.argv[6]}, the peer's cflFactor {float(sys.argv[6]) / 0.4:g}")
 name = {"0": "SPlisHSPlasH DFSPH + boundary particles", "1": "SPlisHSPlasH DFSPH + density maps", "2": "SPlisHSPlasH DFSPH + volume maps"}
 print("\nmean compression: time average of the mean max(rho/rho0 - 1, 0) (polywall: 60 Hz samples; peer: every 50 steps)")
 print("CPU s: polywall's process CPU time; the peer's wall time times the cores its process had (its load meter)")
@@ -90,7 +111,7 @@ print("|---|---|---|---|---|---|---|---|---|---|---|")
 for s in sizes:
     for t in threads:
         for r in range(1, rounds + 1):
-            tag = f"{s}_t{t}_r{r}"
+            tag = f"{s}_t{t}_r{r}{suffix}"
             o = json.load(open(f"{out}/tts_polywall_{tag}.json"))
             print(f"| {s} ({o['particles']}) | {t} | {r} | polywall DFSPH | {o['wall_seconds']:.1f} | {o['cpu_seconds']:.1f} | {o['steps']} | {o['mean_density_iterations']:.2f} | "
                   f"{100 * o['mean_compression']:.4f} % | {100 * o['max_density_error']:.2f} % | loadavg {o['load_average'].split()[0]} |")

@@ -112,6 +112,10 @@ enum Command {
         /// density_warm_start; default true).
         #[arg(long, requires = "time_to_solution")]
         density_warm_start: Option<bool>,
+        /// With --time-to-solution: DFSPH's stopping tolerance on the mean compression, a
+        /// fraction ([simulation] max_density_error; default 0.0005 = 0.05 %).
+        #[arg(long, requires = "time_to_solution")]
+        max_density_error: Option<f64>,
     },
     /// Draw PNG pictures of a run's frames: DIR/render/<view>_NNNNN.png (default: the last frame).
     Render {
@@ -201,6 +205,7 @@ fn real_main() -> Result<ExitCode> {
             cfl,
             density_kernel,
             density_warm_start,
+            max_density_error,
         } => {
             init_threads(threads)?;
             if time_to_solution {
@@ -211,19 +216,21 @@ fn real_main() -> Result<ExitCode> {
                     density_warm_start,
                     duration,
                     cfl,
+                    max_density_error,
                     pair_cache_mb,
                 };
                 let report = run_time_to_solution(&options)?;
                 return print_report(&report, json, TimeToSolutionReport::print);
             }
-            let report = run_bench(&BenchOptions {
+            let options = BenchOptions {
                 particles,
                 steps,
                 warmup,
                 dt,
                 solver: solver.unwrap_or(SolverKind::Wcsph),
                 pair_cache_mb,
-            })?;
+            };
+            let report = run_bench(&options)?;
             print_report(&report, json, BenchReport::print)
         }
         Command::Render {

@@ -35,6 +35,8 @@ pub struct TimeToSolutionOptions {
     pub duration: f64,
     /// CFL number; `None`: the solver's default (the peer's rule for DFSPH).
     pub cfl: Option<f64>,
+    /// DFSPH's `max_density_error` (`None`: the scene default).
+    pub max_density_error: Option<f64>,
     /// DFSPH's `pair_cache_mb` (`None`: the scene default).
     pub pair_cache_mb: Option<f64>,
 }
@@ -44,6 +46,10 @@ pub struct TimeToSolutionReport {
     pub solver: &'static str,
     pub density_kernel: DensityKernel,
     pub density_warm_start: bool,
+    /// The step rule's CFL number and DFSPH's stopping tolerance on the mean compression, as
+    /// the run used them.
+    pub cfl: f32,
+    pub density_tolerance: f64,
     pub particles: usize,
     pub particle_radius: f64,
     pub duration: f64,
@@ -96,6 +102,9 @@ pub fn run_time_to_solution(opts: &TimeToSolutionOptions) -> Result<TimeToSoluti
     if let Some(cfl) = opts.cfl {
         sim_section.cfl = Auto::Value(cfl);
     }
+    if let Some(tolerance) = opts.max_density_error {
+        sim_section.max_density_error = tolerance;
+    }
     scene.validate().map_err(anyhow::Error::msg)?;
     let mut sim = Simulation::from_scene(&scene)?;
     let particle_radius = scene.simulation.particle_radius;
@@ -124,6 +133,8 @@ pub fn run_time_to_solution(opts: &TimeToSolutionOptions) -> Result<TimeToSoluti
         solver: sim.solver.pressure_solver_name(),
         density_kernel: opts.density_kernel,
         density_warm_start: scene.simulation.density_warm_start,
+        cfl: sim.solver.params.cfl,
+        density_tolerance: scene.simulation.max_density_error,
         particles: sim.solver.particles.len(),
         particle_radius,
         duration: opts.duration,
@@ -147,12 +158,18 @@ impl TimeToSolutionReport {
     /// Human-readable lines for the terminal.
     pub fn print(&self) {
         println!(
-            "dam break, time to solution: {} particles, r = {:.4} m, {} ({} density kernel{}), {:.2} s simulated, {} threads",
+            "dam break, time to solution: {} particles, r = {:.4} m, {} ({} density kernel{}{}), cfl {}, {:.2} s simulated, {} threads",
             self.particles,
             self.particle_radius,
             self.solver,
             self.density_kernel.name(),
             if self.density_warm_start { "" } else { ", density solve from zero" },
+            if self.solver == "dfsph" {
+                format!(", tolerance {:.3} %", 100.0 * self.density_tolerance)
+            } else {
+                String::new()
+            },
+            self.cfl,
             self.duration,
             self.threads
         );
