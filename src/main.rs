@@ -283,7 +283,7 @@ fn real_main() -> Result<ExitCode> {
                 let value = clap::ValueEnum::to_possible_value(&name).expect("no skipped variants");
                 PathBuf::from("experiments").join(value.get_name())
             });
-            let report = run_experiment(name, &out)?;
+            let report = on_the_pool(|| run_experiment(name, &out))?;
             println!("report: {}", report.display());
             Ok(ExitCode::SUCCESS)
         }
