@@ -25,7 +25,8 @@ mod tests {
 
     #[test]
     fn adds_the_chunks_in_order() {
-        // 1 + 3 x 2^-53 in sequence: each 2^-53 rounds away against 1, so the order shows
+        // 1, then 2^-53s: added to 1 one by one each rounds away, summed within a chunk they
+        // add up, so the sum shows the order
         let mut items = vec![2f64.powi(-53); 3 * CHUNK];
         items[0] = 1.0;
         let serial = items
