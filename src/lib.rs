@@ -13,9 +13,9 @@
 //! - `render` (PNG pictures, plots), `experiment` (wall-model comparisons), `bench` (speed and
 //!   memory per step) and `time_to_solution` (wall time to a second of the dam break).
 //!
-//! A step's loops run on rayon's pool; call `run::run` or `Simulation::step` from one of
-//! the pool's threads (`ThreadPool::install`, `rayon::scope`), as the CLI does: from outside,
-//! each loop wakes a worker and waits, a fifth of a one-thread step (docs/performance.md).
+//! A step's loops run on rayon's global pool, and `Simulation::step` runs on one of its
+//! threads wherever it is called from (from outside, each loop would wake a worker and wait,
+//! a fifth of a one-thread step: docs/performance.md).
 pub mod bench;
 pub mod boundary;
 pub mod experiment;

@@ -219,7 +219,7 @@ fn real_main() -> Result<ExitCode> {
                     max_density_error,
                     pair_cache_mb,
                 };
-                let report = on_the_pool(|| run_time_to_solution(&options))?;
+                let report = run_time_to_solution(&options)?;
                 return print_report(&report, json, TimeToSolutionReport::print);
             }
             let options = BenchOptions {
@@ -230,7 +230,7 @@ fn real_main() -> Result<ExitCode> {
                 solver: solver.unwrap_or(SolverKind::Wcsph),
                 pair_cache_mb,
             };
-            let report = on_the_pool(|| run_bench(&options))?;
+            let report = run_bench(&options)?;
             print_report(&report, json, BenchReport::print)
         }
         Command::Render {
@@ -283,7 +283,7 @@ fn real_main() -> Result<ExitCode> {
                 let value = clap::ValueEnum::to_possible_value(&name).expect("no skipped variants");
                 PathBuf::from("experiments").join(value.get_name())
             });
-            let report = on_the_pool(|| run_experiment(name, &out))?;
+            let report = run_experiment(name, &out)?;
             println!("report: {}", report.display());
             Ok(ExitCode::SUCCESS)
         }
@@ -336,7 +336,7 @@ fn run_scene(args: &RunArgs) -> Result<ExitCode> {
             rayon::current_num_threads()
         );
     }
-    let summary = on_the_pool(|| run(&mut sim, &opts))?;
+    let summary = run(&mut sim, &opts)?;
     println!(
         "{} steps, {:.3} s simulated in {:.1} s ({:.3e} particle-steps/s); max density error {:.2} %, mean {:.3} %; {} particles inside walls; output in {}",
         summary.steps,
@@ -356,13 +356,6 @@ fn run_scene(args: &RunArgs) -> Result<ExitCode> {
         return Ok(ExitCode::from(130));
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// Runs a command on one of the pool's threads, so that a step's parallel loops start inside
-/// the pool: started from outside, each loop hands its work to a worker and waits for it, two
-/// thread wake-ups per loop (docs/performance.md).
-fn on_the_pool<R: Send>(command: impl FnOnce() -> R + Send) -> R {
-    rayon::scope(|_| command())
 }
 
 /// Starts the worker pool: 0 = all cores; more threads than cores only add contention

@@ -166,9 +166,15 @@ impl Simulation {
         ))
     }
 
-    /// One solver step of at most `max_dt`, then emission and removal of escaped particles.
-    /// Returns the step taken.
+    /// One solver step of at most `max_dt`, then emission and removal of escaped particles,
+    /// on one of rayon's threads: called from outside the pool, each of the step's ~40
+    /// parallel loops would wake a worker and wait for it (docs/performance.md, "The step
+    /// inside the pool"). Returns the step taken.
     pub fn step(&mut self, max_dt: f32) -> f32 {
+        rayon::scope(|_| self.step_here(max_dt))
+    }
+
+    fn step_here(&mut self, max_dt: f32) -> f32 {
         let dt = self.solver.step(max_dt);
         let t = self.solver.time;
         for e in &mut self.emitters {
