@@ -311,8 +311,8 @@ fn dfsph_dam_break_keeps_particles_out_of_the_walls() {
 /// cannot add kinetic energy, so 300 steps later the fluid has at most what it had when the
 /// start-up ended. The start-up is the first 20 steps: the exact wall (M15) finds the lattice
 /// 4 % compressed at the box's corners, and the correction spreads through the fluid over
-/// several steps (energy 0.207 J after the first, 0.316 J at its peak at step 7, 0.224 J
-/// after the twentieth, never more after it).
+/// several steps (docs/dfsph.md, "Where the largest error at larger steps comes from", has
+/// its energies).
 #[test]
 fn dfsph_closed_box_without_gravity_gains_no_energy() {
     for boundary in ["reconstructed", "particles"] {
