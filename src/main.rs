@@ -222,15 +222,14 @@ fn real_main() -> Result<ExitCode> {
                 let report = run_time_to_solution(&options)?;
                 return print_report(&report, json, TimeToSolutionReport::print);
             }
-            let options = BenchOptions {
+            let report = run_bench(&BenchOptions {
                 particles,
                 steps,
                 warmup,
                 dt,
                 solver: solver.unwrap_or(SolverKind::Wcsph),
                 pair_cache_mb,
-            };
-            let report = run_bench(&options)?;
+            })?;
             print_report(&report, json, BenchReport::print)
         }
         Command::Render {
