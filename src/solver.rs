@@ -145,6 +145,11 @@ impl Solver {
         self.solver_ref().name()
     }
 
+    /// What to change when a run of the pressure solver blows up.
+    pub fn unstable_run_advice(&self) -> &'static str {
+        self.solver_ref().unstable_run_advice()
+    }
+
     /// Iterations and final errors of an iterative pressure solver (`None` for WCSPH).
     pub fn solve_stats(&self) -> Option<SolveStats> {
         self.solver_ref().solve_stats()

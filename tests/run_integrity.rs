@@ -251,23 +251,37 @@ fn unstable_runs_and_unstable_steps_are_refused() {
     );
     assert!(!dir.join("a/frames/frame_00000.ply").exists());
     // a run that blows up (the planes of a voxel far larger than the tank; the exact wall
-    // density does not use voxels) stops with the time and the place
-    let scene = scene_in(
-        &dir,
-        &tank("wall_density = \"smooth\"").replace(
-            "max = [0.4, 0.2, 0.5] }",
-            "max = [0.4, 0.2, 0.5] }\nvoxel_size = 100",
-        ),
-    );
-    let out = run(&scene, &dir.join("b"), &[]);
-    let message = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success());
-    assert!(
-        message.contains("unstable at t =") && message.contains("particle"),
-        "{message}"
-    );
-    assert_eq!(json(&dir.join("b/summary.json"))["status"], "failed");
-    read_frame(&dir.join("b/frames/frame_00000.ply")).expect("frame 0 is kept");
+    // density does not use voxels) stops with the time, the place and what to change: the
+    // keys the solver's step depends on (DFSPH's pressure does not use the speed of sound)
+    for (solver, advice) in [
+        ("wcsph", "a larger speed_of_sound"),
+        ("dfsph", "max_time_step"),
+    ] {
+        let scene = scene_in(
+            &dir,
+            &tank(&format!("wall_density = \"smooth\"\nsolver = \"{solver}\"")).replace(
+                "max = [0.4, 0.2, 0.5] }",
+                "max = [0.4, 0.2, 0.5] }\nvoxel_size = 100",
+            ),
+        );
+        let out_dir = dir.join(format!("b_{solver}"));
+        let out = run(&scene, &out_dir, &[]);
+        let message = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success());
+        assert!(
+            message.contains("unstable at t =")
+                && message.contains("particle")
+                && message.contains(advice),
+            "{solver}: {message}"
+        );
+        assert_eq!(
+            solver == "dfsph",
+            !message.contains("larger speed_of_sound"),
+            "{solver}: {message}"
+        );
+        assert_eq!(json(&out_dir.join("summary.json"))["status"], "failed");
+        read_frame(&out_dir.join("frames/frame_00000.ply")).expect("frame 0 is kept");
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 

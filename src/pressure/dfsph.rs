@@ -398,6 +398,12 @@ impl PressureSolver for Dfsph {
         "dfsph"
     }
 
+    // the pressure is implicit: speed_of_sound sets only the artificial viscosity and the
+    // speed limit of the check, so raising it hides a blow-up instead of curing it
+    fn unstable_run_advice(&self) -> &'static str {
+        "try a smaller cfl, max_time_step or time_step (DFSPH's pressure does not depend on speed_of_sound)"
+    }
+
     /// Densities (fluid + walls), gradient moments, the pair list and alpha.
     fn compute_densities(&mut self, particles: &mut Particles, ctx: &StepContext) {
         self.densities_and_factors(particles, ctx);

@@ -120,6 +120,10 @@ pub trait PressureSolver: Send + Sync {
     /// The method's name as the scene file spells it.
     fn name(&self) -> &'static str;
 
+    /// What a user may change when a run of this method blows up: the scene keys its step
+    /// and stiffness depend on.
+    fn unstable_run_advice(&self) -> &'static str;
+
     /// Densities and pressures (and the method's own per-particle factors) of `particles` in
     /// the grid's current order.
     fn compute_densities(&mut self, particles: &mut Particles, ctx: &StepContext);

@@ -33,6 +33,10 @@ impl PressureSolver for Wcsph {
         "wcsph"
     }
 
+    fn unstable_run_advice(&self) -> &'static str {
+        "try a smaller cfl or time_step, or a larger speed_of_sound"
+    }
+
     fn compute_densities(&mut self, particles: &mut Particles, ctx: &StepContext) {
         let (k, prm) = (ctx.kernels, ctx.params);
         let (mass, rho0) = (prm.mass, prm.rho0);

@@ -277,7 +277,7 @@ pub(crate) fn check_physical(sim: &Simulation) -> Result<()> {
     bail!(
         "the simulation became unstable at t = {:.5} s (step {}): particle {} at ({:.4}, {:.4}, {:.4}) m \
          moves at {:.3e} m/s with density {:.4e} kg/m^3 (limits: {v_max:.1} m/s = {MAX_SPEED_OVER_SOUND_SPEED} x \
-         the speed of sound, {rho_max:.0} kg/m^3); try a smaller cfl or time_step, or a larger speed_of_sound",
+         the speed of sound, {rho_max:.0} kg/m^3); {}",
         sim.solver.time,
         sim.solver.steps,
         p.id[i],
@@ -286,6 +286,7 @@ pub(crate) fn check_physical(sim: &Simulation) -> Result<()> {
         x.z,
         v.length(),
         rho,
+        sim.solver.unstable_run_advice(),
     )
 }
 
