@@ -306,18 +306,17 @@ fn dfsph_dam_break_keeps_particles_out_of_the_walls() {
     }
 }
 
-/// A closed box completely filled, without gravity, at rest: the only energy DFSPH can put in
-/// is the start-up correction of the start lattice's density errors; the projections after it
-/// cannot add kinetic energy, so 300 steps later the fluid has at most what it had when the
-/// start-up ended. The start-up is the first 20 steps: the exact wall (M15) finds the lattice
-/// 4 % compressed at the box's corners, and the correction spreads through the fluid over
-/// several steps (docs/dfsph.md, "Where the largest error at larger steps comes from", has
-/// its energies).
-#[test]
-fn dfsph_closed_box_without_gravity_gains_no_energy() {
+/// A closed box completely filled, without gravity, at rest, with the density kernel
+/// `kernel`: the only energy DFSPH can put in is the start-up correction of the start
+/// lattice's density errors; the projections after it cannot add kinetic energy, so 300 steps
+/// later the fluid has at most what it had when the start-up ended. The start-up is the first
+/// 20 steps: the exact wall (M15) finds the lattice compressed at the box's faces, edges and
+/// corners (poly6: 2.7, 3.8, 4.1 %), and the correction spreads through the fluid over several
+/// steps (docs/dfsph.md, "The closed full box (session 20)", has its energies).
+fn closed_box_gains_no_energy(kernel: &str) {
     for boundary in ["reconstructed", "particles"] {
         let toml = format!(
-            "[simulation]\nparticle_radius = 0.01\ngravity = [0.0, 0.0, 0.0]\nsolver = \"dfsph\"\n\
+            "[simulation]\nparticle_radius = 0.01\ngravity = [0.0, 0.0, 0.0]\nsolver = \"dfsph\"\ndensity_kernel = \"{kernel}\"\n\
              [[fluid_block]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.2, 0.2, 0.2]\n[[wall]]\nbox = {{ min = [0.0, 0.0, 0.0], max = [0.2, 0.2, 0.2] }}\nboundary = \"{boundary}\"\n"
         );
         let mut sim = simulation(&toml, std::path::Path::new("."));
@@ -331,12 +330,23 @@ fn dfsph_closed_box_without_gravity_gains_no_energy() {
             sim.step(1.0);
             most = most.max(kinetic(&sim));
         }
-        println!("{boundary}: kinetic energy after the start-up (20 steps) {start:.3e} J, largest over 300 steps {most:.3e} J, at the end {:.3e} J", kinetic(&sim));
+        println!("{kernel}, {boundary}: kinetic energy after the start-up (20 steps) {start:.3e} J, largest over 300 steps {most:.3e} J, at the end {:.3e} J", kinetic(&sim));
         assert!(
             most <= start * 1.0001 + 1e-9,
-            "{boundary}: gained energy, {most} > {start} J"
+            "{kernel}, {boundary}: gained energy, {most} > {start} J"
         );
     }
+}
+
+#[test]
+fn dfsph_closed_box_without_gravity_gains_no_energy() {
+    closed_box_gains_no_energy("poly6");
+}
+
+#[test]
+#[ignore = "fails: with reconstructed walls the kinetic energy is 4.16 J after the start-up and reaches infinity within the 300 steps (poly6: 0.529 J, falling to 1.6e-3 J): the start lattice reads 3.9 / 6.2 / 7.5 % over rho0 at faces / edges / corners, no state meets the constraint; each step's density solve meets its 0.05 % while the faces' layer reads 2.4-4.3 % over at the next step; see docs/dfsph.md"]
+fn dfsph_cubic_spline_closed_box_without_gravity_gains_no_energy() {
+    closed_box_gains_no_energy("cubic_spline");
 }
 
 /// A piston (a solid plate moving at 0.2 m/s into a tank for 0.5 s) pushes the water: the run
