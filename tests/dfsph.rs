@@ -312,7 +312,8 @@ fn dfsph_dam_break_keeps_particles_out_of_the_walls() {
 /// later the fluid has at most what it had when the start-up ended. The start-up is the first
 /// 20 steps: the exact wall (M15) finds the lattice compressed at the box's faces, edges and
 /// corners (poly6: 2.7, 3.8, 4.1 %), and the correction spreads through the fluid over several
-/// steps (docs/dfsph.md, "The closed full box (session 20)", has its energies).
+/// steps (docs/dfsph.md, "The closed full box and the largest errors (session 20)", has its
+/// energies).
 fn closed_box_gains_no_energy(kernel: &str) {
     for boundary in ["reconstructed", "particles"] {
         let toml = format!(
@@ -344,7 +345,7 @@ fn dfsph_closed_box_without_gravity_gains_no_energy() {
 }
 
 #[test]
-#[ignore = "fails: with reconstructed walls the kinetic energy is 4.16 J after the start-up and reaches infinity within the 300 steps (poly6: 0.529 J, falling to 1.6e-3 J): the start lattice reads 3.9 / 6.2 / 7.5 % over rho0 at faces / edges / corners, no state meets the constraint; each step's density solve meets its 0.05 % while the faces' layer reads 2.4-4.3 % over at the next step; see docs/dfsph.md"]
+#[ignore = "fails: with reconstructed walls the kinetic energy is 4.16 J after the start-up and reaches infinity within the 300 steps (poly6: 0.529 J, falling to 1.6e-3 J): the start lattice reads 3.9 / 6.2 / 7.5 % over rho0 at faces / edges / corners, no state meets the constraint; each step's density solve meets its 0.05 % while the faces' layer reads 2.4-4.3 % over at the next step through the first ten; see docs/dfsph.md"]
 fn dfsph_cubic_spline_closed_box_without_gravity_gains_no_energy() {
     closed_box_gains_no_energy("cubic_spline");
 }
