@@ -116,6 +116,10 @@ enum Command {
         /// fraction ([simulation] max_density_error; default 0.0005 = 0.05 %).
         #[arg(long, requires = "time_to_solution")]
         max_density_error: Option<f64>,
+        /// With --time-to-solution: DFSPH's stopping tolerance on the largest compression, a
+        /// fraction ([simulation] peak_density_error; default 0.01 = 1 %).
+        #[arg(long, requires = "time_to_solution")]
+        peak_density_error: Option<f64>,
     },
     /// Draw PNG pictures of a run's frames: DIR/render/<view>_NNNNN.png (default: the last frame).
     Render {
@@ -206,6 +210,7 @@ fn real_main() -> Result<ExitCode> {
             density_kernel,
             density_warm_start,
             max_density_error,
+            peak_density_error,
         } => {
             init_threads(threads)?;
             if time_to_solution {
@@ -217,6 +222,7 @@ fn real_main() -> Result<ExitCode> {
                     duration,
                     cfl,
                     max_density_error,
+                    peak_density_error,
                     pair_cache_mb,
                 };
                 let report = run_time_to_solution(&options)?;

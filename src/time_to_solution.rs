@@ -37,6 +37,8 @@ pub struct TimeToSolutionOptions {
     pub cfl: Option<f64>,
     /// DFSPH's `max_density_error` (`None`: the scene default).
     pub max_density_error: Option<f64>,
+    /// DFSPH's `peak_density_error` (`None`: the scene default).
+    pub peak_density_error: Option<f64>,
     /// DFSPH's `pair_cache_mb` (`None`: the scene default).
     pub pair_cache_mb: Option<f64>,
 }
@@ -46,10 +48,11 @@ pub struct TimeToSolutionReport {
     pub solver: &'static str,
     pub density_kernel: DensityKernel,
     pub density_warm_start: bool,
-    /// The step rule's CFL number and DFSPH's stopping tolerance on the mean compression, as
-    /// the run used them.
+    /// The step rule's CFL number and DFSPH's stopping tolerances on the mean and the largest
+    /// compression, as the run used them.
     pub cfl: f32,
     pub density_tolerance: f64,
+    pub peak_density_tolerance: f64,
     pub particles: usize,
     pub particle_radius: f64,
     pub duration: f64,
@@ -105,6 +108,9 @@ pub fn run_time_to_solution(opts: &TimeToSolutionOptions) -> Result<TimeToSoluti
     if let Some(tolerance) = opts.max_density_error {
         sim_section.max_density_error = tolerance;
     }
+    if let Some(tolerance) = opts.peak_density_error {
+        sim_section.peak_density_error = tolerance;
+    }
     scene.validate().map_err(anyhow::Error::msg)?;
     let mut sim = Simulation::from_scene(&scene)?;
     let particle_radius = scene.simulation.particle_radius;
@@ -135,6 +141,7 @@ pub fn run_time_to_solution(opts: &TimeToSolutionOptions) -> Result<TimeToSoluti
         density_warm_start: scene.simulation.density_warm_start,
         cfl: sim.solver.params.cfl,
         density_tolerance: scene.simulation.max_density_error,
+        peak_density_tolerance: scene.simulation.peak_density_error,
         particles: sim.solver.particles.len(),
         particle_radius,
         duration: opts.duration,
@@ -165,7 +172,11 @@ impl TimeToSolutionReport {
             self.density_kernel.name(),
             if self.density_warm_start { "" } else { ", density solve from zero" },
             if self.solver == "dfsph" {
-                format!(", tolerance {:.3} %", 100.0 * self.density_tolerance)
+                format!(
+                    ", tolerance {:.3} % (peak {:.2} %)",
+                    100.0 * self.density_tolerance,
+                    100.0 * self.peak_density_tolerance
+                )
             } else {
                 String::new()
             },

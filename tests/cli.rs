@@ -380,16 +380,27 @@ fn bench_time_to_solution_reports_steps_iterations_and_accuracy() {
         let passes = f(&stages["source_pass_seconds"]) + f(&stages["correction_pass_seconds"]);
         assert!(passes > 0.0 && passes <= solves, "{stages}");
     }
-    // the step rule and the tolerance are the ones given, or the defaults (docs/scene.md)
-    assert_eq!(
-        (f(&dfsph["cfl"]), f(&dfsph["density_tolerance"])),
-        (0.2, 0.0005)
+    // the step rule and the tolerances are the ones given, or the defaults (docs/scene.md)
+    let rule = |report: &serde_json::Value| {
+        (
+            f(&report["cfl"]),
+            f(&report["density_tolerance"]),
+            f(&report["peak_density_tolerance"]),
+        )
+    };
+    assert_eq!(rule(&dfsph), (0.2, 0.0005, 0.01));
+    let given = run(
+        "dfsph",
+        &[
+            "--cfl",
+            "0.4",
+            "--max-density-error",
+            "0.0001",
+            "--peak-density-error",
+            "0.02",
+        ],
     );
-    let given = run("dfsph", &["--cfl", "0.4", "--max-density-error", "0.0001"]);
-    assert_eq!(
-        (f(&given["cfl"]), f(&given["density_tolerance"])),
-        (0.4, 0.0001)
-    );
+    assert_eq!(rule(&given), (0.4, 0.0001, 0.02));
     let wcsph = run("wcsph", &[]);
     assert_eq!(wcsph["solver"], "wcsph");
     assert_eq!(f(&wcsph["cfl"]), 0.4);

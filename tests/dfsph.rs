@@ -389,3 +389,44 @@ fn dfsph_piston_pushes_the_water_stably() {
     assert!(vmax < 2.0, "{vmax} m/s");
     assert!(mean_c < 0.005, "mean compression {mean_c}");
 }
+
+/// A water column 0.4 m tall (r = 5 mm, 20 x 20 x 40 particles, 5 cm from the tank's walls)
+/// starts 2r above the floor, falls 2r and lands all at once in its first 0.05 s, as the dam
+/// break's column does (docs/dfsph.md, "157k's largest density error is the column's
+/// landing"). Stopping the density solve on its mean (0.05 %) alone lets the column's lower
+/// middle pass rho0 by 2.1 % at the landing; with the peak stop (`peak_density_error`, 1 %)
+/// no particle's density passes 1.5 %. (The spreading front meets the tank's walls after 0.06
+/// s, where the largest errors are wall events, docs/dfsph.md.)
+#[test]
+fn dfsph_landing_column_stays_within_its_peak_density_error() {
+    let largest = |peak: f64| {
+        let toml = format!(
+            "[simulation]\nparticle_radius = 0.005\nsolver = \"dfsph\"\npeak_density_error = {peak}\n\
+             [[fluid_block]]\nmin = [0.05, 0.05, 0.01]\nmax = [0.25, 0.25, 0.41]\n\
+             [[wall]]\nbox = {{ min = [0.0, 0.0, 0.0], max = [0.3, 0.3, 0.6] }}\nslip = \"free-slip\"\n"
+        );
+        let mut sim = simulation(&toml, std::path::Path::new("."));
+        let rho0 = sim.solver.params.rho0;
+        let mut most = 0.0f32;
+        while sim.solver.time < 0.06 {
+            sim.step(1.0);
+            let top = sim.solver.densities().iter().copied().fold(0.0, f32::max);
+            most = most.max(top / rho0 - 1.0);
+        }
+        println!(
+            "peak_density_error {peak}: {} steps, largest density error {:.3} %",
+            sim.solver.steps,
+            100.0 * most
+        );
+        most
+    };
+    let (mean_stop, peak_stop) = (largest(1.0), largest(0.01));
+    assert!(
+        mean_stop > 0.015,
+        "the landing is not what this tests: {mean_stop} with the mean stop alone"
+    );
+    assert!(
+        peak_stop < 0.015,
+        "{peak_stop} (the mean stop alone: {mean_stop})"
+    );
+}

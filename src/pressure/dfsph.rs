@@ -18,8 +18,9 @@
 //!    a velocity;
 //! 7. the constant-density solve, warm-started (or from zero), over the step: velocities are
 //!    corrected until the mean predicted compression rho* + C - rho0 (where positive) is below
-//!    `max_density_error` rho0, C the reconstructed walls' contact weight (docs/method.md
-//!    (M18)), which holds the wall layer and which the reported density leaves out;
+//!    `max_density_error` rho0 and no particle's is above `peak_density_error` rho0, C the
+//!    reconstructed walls' contact weight (docs/method.md (M18)), which holds the wall layer
+//!    and which the reported density leaves out;
 //! 8. x += dt v (+ the pairs' shift) and the guard (a fallback: the solves keep particles off
 //!    the walls).
 //!
@@ -278,6 +279,12 @@ impl Dfsph {
             });
     }
 
+    /// The largest source: the most compressed particle's predicted compression (density).
+    fn peak_source(&self) -> f32 {
+        self.source.par_iter().copied().reduce(|| 0.0, f32::max)
+    }
+
+    /// The mean source over every particle, summed in a fixed order.
     fn mean_source(&self) -> f64 {
         let n = self.source.len().max(1);
         ordered_sum(&self.source, |&s| s as f64) / n as f64
@@ -321,6 +328,7 @@ impl Dfsph {
             scale,
             warm_limit,
             tolerance,
+            peak_tolerance,
             min_iterations,
             stored_scale,
         } = SolveSettings::of(solve, prm, dt);
@@ -352,7 +360,9 @@ impl Dfsph {
         }
         let mut error = self.mean_source();
         let mut iterations = 0;
-        while (iterations < min_iterations || error > tolerance)
+        while (iterations < min_iterations
+            || error > tolerance
+            || self.peak_source() > peak_tolerance)
             && iterations < prm.dfsph.max_iterations
         {
             self.beta

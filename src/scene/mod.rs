@@ -67,6 +67,9 @@ pub struct SimulationSpec {
     pub solver: SolverKind,
     /// DFSPH: mean predicted compression at which the constant-density solve stops (fraction).
     pub max_density_error: f64,
+    /// DFSPH: the constant-density solve also goes on while any particle's predicted
+    /// compression is above this fraction (the largest error, as PCISPH stops).
+    pub peak_density_error: f64,
     /// DFSPH: mean compression rate per step at which the divergence-free solve stops.
     pub max_divergence_error: f64,
     /// DFSPH: iterations the constant-density solve always makes.
@@ -107,6 +110,7 @@ impl Default for SimulationSpec {
             threads: 0,
             solver: SolverKind::Wcsph,
             max_density_error: 0.0005,
+            peak_density_error: 0.01,
             max_divergence_error: 0.001,
             min_iterations: 2,
             density_warm_start: true,
@@ -454,7 +458,13 @@ mod tests {
         s.validate().unwrap();
         assert_eq!(s.simulation.solver, SolverKind::Dfsph);
         assert_eq!(s.simulation.max_density_error, 0.001);
+        assert_eq!(s.simulation.peak_density_error, 0.01);
         assert_eq!(SolverKind::Dfsph.default_cfl(), 0.2);
+        let s = Scene::from_toml(&format!(
+            "{MINIMAL}[simulation]\nsolver = \"dfsph\"\npeak_density_error = 0\n"
+        ))
+        .unwrap();
+        assert!(s.validate().unwrap_err().contains("peak_density_error"));
         let e =
             Scene::from_toml(&format!("{MINIMAL}[simulation]\nsolver = \"iisph\"\n")).unwrap_err();
         assert!(e.contains("dfsph"), "{e}");

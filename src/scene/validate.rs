@@ -30,6 +30,7 @@ impl Scene {
             }
         }
         positive("simulation.max_density_error", s.max_density_error)?;
+        positive("simulation.peak_density_error", s.peak_density_error)?;
         positive("simulation.max_divergence_error", s.max_divergence_error)?;
         positive("simulation.max_time_step", s.max_time_step)?;
         // at most 1 TiB: the bytes fit a usize on 64-bit machines

@@ -82,6 +82,8 @@ pub struct DfsphParams {
     /// Stop the constant-density solve when the mean predicted compression (rho* - rho0)/rho0
     /// is below this (a fraction: 0.0005 = 0.05 %).
     pub max_density_error: f32,
+    /// ... and only once no particle's predicted compression is above this (a fraction).
+    pub peak_density_error: f32,
     /// Stop the divergence-free solve when the mean rate of compression dt (Drho/Dt)/rho0 is
     /// below this (a fraction per step).
     pub max_divergence_error: f32,
@@ -103,6 +105,7 @@ impl Default for DfsphParams {
     fn default() -> Self {
         DfsphParams {
             max_density_error: 0.0005,
+            peak_density_error: 0.01,
             max_divergence_error: 0.001,
             min_iterations: 2,
             density_warm_start: true,

@@ -221,6 +221,7 @@ fn make_params(scene: &Scene, res: &Resolution, sound_speed: f64, wall_gap: f64)
         wall_contact: sim.solver == SolverKind::Dfsph,
         dfsph: DfsphParams {
             max_density_error: sim.max_density_error as f32,
+            peak_density_error: sim.peak_density_error as f32,
             max_divergence_error: sim.max_divergence_error as f32,
             min_iterations: sim.min_iterations,
             density_warm_start: sim.density_warm_start,
