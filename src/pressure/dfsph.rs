@@ -362,7 +362,7 @@ impl Dfsph {
         let mut iterations = 0;
         while (iterations < min_iterations
             || error > tolerance
-            || self.peak_source() > peak_tolerance)
+            || peak_tolerance.is_some_and(|peak| self.peak_source() > peak))
             && iterations < prm.dfsph.max_iterations
         {
             self.beta

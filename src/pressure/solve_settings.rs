@@ -18,13 +18,14 @@ pub enum Solve {
 
 /// What one solve iterates with: the factor from the source to beta, the warm start's cap
 /// (`None`: the solve starts cold), the stopping tolerances on the mean source and on the
-/// largest, the least iterations, and the factor the step's sum of beta is stored with (free of dt: sum beta for
-/// the divergence solve, dt sum beta for density).
+/// largest (`None`: the mean alone), the least iterations, and the factor the step's sum of
+/// beta is stored with (free of dt: sum beta for the divergence solve, dt sum beta for
+/// density).
 pub struct SolveSettings {
     pub scale: f32,
     pub warm_limit: Option<f32>,
     pub tolerance: f64,
-    pub peak_tolerance: f32,
+    pub peak_tolerance: Option<f32>,
     pub min_iterations: u32,
     pub stored_scale: f32,
 }
@@ -37,7 +38,7 @@ impl SolveSettings {
                 scale: 1.0,
                 warm_limit: Some(WARM_LIMIT_DIVERGENCE / rho0),
                 tolerance: (prm.dfsph.max_divergence_error * rho0 / dt) as f64,
-                peak_tolerance: f32::INFINITY,
+                peak_tolerance: None,
                 min_iterations: 1,
                 stored_scale: 1.0,
             },
@@ -51,7 +52,7 @@ impl SolveSettings {
                 tolerance: (prm.dfsph.max_density_error * rho0) as f64,
                 // a mean of 0.05 % leaves a landing column's middle 2 % compressed (157k dam
                 // break, docs/dfsph.md, session 20)
-                peak_tolerance: prm.dfsph.peak_density_error * rho0,
+                peak_tolerance: Some(prm.dfsph.peak_density_error * rho0),
                 min_iterations: prm.dfsph.min_iterations,
                 stored_scale: dt,
             },

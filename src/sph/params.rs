@@ -82,7 +82,8 @@ pub struct DfsphParams {
     /// Stop the constant-density solve when the mean predicted compression (rho* - rho0)/rho0
     /// is below this (a fraction: 0.0005 = 0.05 %).
     pub max_density_error: f32,
-    /// ... and only once no particle's predicted compression is above this (a fraction).
+    /// Nor stop it while any particle's predicted compression is above this (a fraction:
+    /// 0.01 = 1 %).
     pub peak_density_error: f32,
     /// Stop the divergence-free solve when the mean rate of compression dt (Drho/Dt)/rho0 is
     /// below this (a fraction per step).
