@@ -293,6 +293,15 @@ impl WallPose {
         }
     }
 
+    /// The same pose, standing still.
+    pub fn at_rest(self) -> WallPose {
+        WallPose {
+            velocity: Vec3A::ZERO,
+            angular_velocity: Vec3A::ZERO,
+            ..self
+        }
+    }
+
     /// World position -> body frame.
     #[inline]
     pub fn to_body(&self, p: Vec3A) -> Vec3A {

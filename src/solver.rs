@@ -13,6 +13,9 @@
 //! (DFSPH: densities, divergence-free solve, non-pressure forces, CFL step, constant-density
 //! solve, positions) calls the stage methods below in its own order. The stages time
 //! themselves; the solver adds its own passes to `density` and `forces`.
+//!
+//! A solver that asks for it ([`PressureSolver::settles_start`]) first settles the start
+//! lattice: docs/method.md (M24), [`Solver::settle_start`].
 
 use std::time::Instant;
 
@@ -29,6 +32,11 @@ use crate::sph::params::Params;
 use crate::sph::particles::Particles;
 use crate::sph::time_step::{cfl_time_step, stable_time_step};
 use crate::sph::timings::PhaseTimes;
+
+/// Most passes that settle the start lattice (docs/method.md (M24)).
+const MAX_SETTLING_PASSES: u32 = 50;
+/// A settling pass that moves no particle by more than this fraction of r ends the settling.
+const SETTLED_DISPLACEMENT: f32 = 1e-3;
 
 pub struct Solver {
     pub params: Params,
@@ -51,6 +59,8 @@ pub struct Solver {
     pub timings: PhaseTimes,
     /// Particle corrections the guard made this run.
     pub guard_hits: GuardHits,
+    /// While the start lattice settles: the walls stand still at their start poses.
+    settling: bool,
 }
 
 impl Solver {
@@ -77,11 +87,85 @@ impl Solver {
             steps: 0,
             timings: PhaseTimes::default(),
             guard_hits: GuardHits::default(),
+            settling: false,
         }
     }
 
-    /// Advances by one step of at most `max_dt` seconds; returns the step taken.
+    /// Advances by one step of at most `max_dt` seconds; returns the step taken. The first
+    /// step of a run settles the start lattice first, where the solver asks for it.
     pub fn step(&mut self, max_dt: f32) -> f32 {
+        if self.steps == 0 && self.solver_ref().settles_start(&self.params) {
+            self.settle_start();
+        }
+        self.advance(max_dt)
+    }
+
+    /// docs/method.md (M24): passes of the pressure solver at rest (no gravity, the walls
+    /// still, each particle's velocity zeroed before each pass) that move the start lattice
+    /// until it meets the density constraint, so that the first step does not turn the
+    /// lattice's compression at the walls into velocity (of order the compression times
+    /// 2r / dt: its energy would grow as 1 / dt^2). The passes leave the clock, the step
+    /// count, the phase timings, the solver's warm starts and statistics as at the start and
+    /// the velocities as given; the solver's statistics keep the passes and their seconds.
+    fn settle_start(&mut self) {
+        let (timings, started) = (self.timings, Instant::now());
+        let (gravity, fixed_dt) = (self.params.gravity, self.params.fixed_dt);
+        let dt = self.params.dfsph.max_time_step;
+        self.params.gravity = Vec3A::ZERO;
+        self.params.fixed_dt = Some(dt);
+        self.settling = true;
+        // the passes reorder the particles: what is kept goes by particle id
+        let ids = self.particles.next_id() as usize;
+        let by_id = |p: &Particles, values: &[Vec3A]| {
+            let mut kept = vec![Vec3A::ZERO; ids];
+            for (&id, &x) in p.id.iter().zip(values) {
+                kept[id as usize] = x;
+            }
+            kept
+        };
+        let start_vel = by_id(&self.particles, &self.particles.vel);
+        let tolerance = SETTLED_DISPLACEMENT * self.params.radius;
+        let mut passes = 0;
+        while passes < MAX_SETTLING_PASSES {
+            let before = by_id(&self.particles, &self.particles.pos);
+            self.particles.vel.fill(Vec3A::ZERO);
+            self.advance(dt);
+            self.time = 0.0;
+            passes += 1;
+            let p = &mut self.particles;
+            let moved = p
+                .pos
+                .par_iter()
+                .zip(&p.id)
+                .map(|(x, &id)| x.distance(before[id as usize]))
+                .map(|d| if d.is_nan() { f32::INFINITY } else { d })
+                .reduce(|| 0.0, f32::max);
+            // a pass that moves nothing beyond the tolerance is taken back (a lattice that
+            // meets the constraint starts exactly as laid), and so is one that moves a particle
+            // by r or more (or to NaN): a settling pass moves the lattice by a fraction of
+            // its compression times 2r, so the solve has diverged, and the run's own checks
+            // judge its first steps
+            if moved <= tolerance || moved >= self.params.radius {
+                for (x, &id) in p.pos.iter_mut().zip(&p.id) {
+                    *x = before[id as usize];
+                }
+                break;
+            }
+        }
+        for (&id, v) in self.particles.id.iter().zip(&mut self.particles.vel) {
+            *v = start_vel[id as usize];
+        }
+        (self.params.gravity, self.params.fixed_dt) = (gravity, fixed_dt);
+        self.settling = false;
+        self.steps = 0;
+        self.timings = timings;
+        self.pressure_solver
+            .as_deref_mut()
+            .expect("not inside a step")
+            .end_settling(passes, started.elapsed().as_secs_f64());
+    }
+
+    fn advance(&mut self, max_dt: f32) -> f32 {
         let mut pressure_solver = self.pressure_solver.take().expect("not inside a step");
         let dt = pressure_solver.step(self, max_dt);
         self.pressure_solver = Some(pressure_solver);
@@ -112,10 +196,12 @@ impl Solver {
     /// The no-penetration guard over the step from the start positions (in `acc`) to the
     /// current positions.
     fn guard_step(&mut self, dt: f32) {
+        // while settling the walls stay at their start poses
+        let end = if self.settling { 0.0 } else { dt as f64 };
         let new_poses: Vec<Option<WallPose>> = self
             .walls
             .iter()
-            .map(|w| w.pose(self.time + dt as f64))
+            .map(|w| pose(w, self.time + end, self.settling))
             .collect();
         let p = &mut self.particles;
         let hits = guard(
@@ -233,6 +319,12 @@ impl Solver {
     }
 }
 
+/// `wall`'s pose at `time` (None: static), standing still while the start settles.
+fn pose(wall: &Wall, time: f64, settling: bool) -> Option<WallPose> {
+    wall.pose(time)
+        .map(|p| if settling { p.at_rest() } else { p })
+}
+
 impl StepStages for Solver {
     /// The particles (mutable) and what a pressure solver reads besides them.
     fn split(&mut self) -> (&mut Particles, StepContext<'_>) {
@@ -274,8 +366,9 @@ impl StepStages for Solver {
     fn query_walls(&mut self) {
         let t0 = Instant::now();
         let time = self.time;
+        let settling = self.settling;
         for (pose, wall) in self.poses.iter_mut().zip(&mut self.walls) {
-            *pose = wall.pose(time);
+            *pose = self::pose(wall, time, settling);
             let Wall {
                 model, boundary, ..
             } = wall;

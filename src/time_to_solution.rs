@@ -72,6 +72,9 @@ pub struct TimeToSolutionReport {
     pub guard_per_particle_step: f64,
     /// DFSPH's close pairs separated per particle-step.
     pub close_pairs_per_particle_step: f64,
+    /// DFSPH's passes that settled the start lattice (docs/method.md (M24)), within
+    /// `wall_seconds`.
+    pub start_settling_passes: u32,
     /// Seconds per step in each solver phase.
     pub seconds_per_step_by_phase: PhaseTimes,
     pub load_average: String,
@@ -156,6 +159,7 @@ pub fn run_time_to_solution(opts: &TimeToSolutionOptions) -> Result<TimeToSoluti
         guard_per_particle_step: (guard.plane + guard.crossing) as f64
             / particle_steps.max(1) as f64,
         close_pairs_per_particle_step: stats.close_pairs as f64 / particle_steps.max(1) as f64,
+        start_settling_passes: stats.settling_passes,
         seconds_per_step_by_phase: sim.solver.timings.per_step(steps.max(1) as usize),
         load_average: load_average(),
     })
@@ -185,10 +189,11 @@ impl TimeToSolutionReport {
             self.threads
         );
         println!(
-            "{:.1} s wall ({:.1} s CPU), {} steps, mean iterations {:.2} (density) / {:.2} (divergence)",
+            "{:.1} s wall ({:.1} s CPU), {} steps ({} passes settling the start before them), mean iterations {:.2} (density) / {:.2} (divergence)",
             self.wall_seconds,
             self.cpu_seconds,
             self.steps,
+            self.start_settling_passes,
             self.mean_density_iterations,
             self.mean_divergence_iterations
         );

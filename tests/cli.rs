@@ -476,6 +476,7 @@ fn a_run_is_the_same_at_one_and_two_threads() {
                 "wall_seconds",
                 "particle_steps_per_second",
                 "seconds_per_phase",
+                "start_settling_seconds",
             ] {
                 s.remove(timing);
             }

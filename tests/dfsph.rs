@@ -307,47 +307,91 @@ fn dfsph_dam_break_keeps_particles_out_of_the_walls() {
 }
 
 /// A closed box completely filled, without gravity, at rest, with the density kernel
-/// `kernel`: the only energy DFSPH can put in is the start-up correction of the start
-/// lattice's density errors; the projections after it cannot add kinetic energy, so 300 steps
-/// later the fluid has at most what it had when the start-up ended. The start-up is the first
-/// 20 steps: the exact wall (M15) finds the lattice compressed at the box's faces, edges and
-/// corners (poly6: 2.7, 3.8, 4.1 %), and the correction spreads through the fluid over several
-/// steps (docs/dfsph.md, "The closed full box and the largest errors (session 20)", has its
-/// energies).
-fn closed_box_gains_no_energy(kernel: &str) {
+/// `kernel`, stays at rest: nothing drives it. The exact wall (M15) finds the start lattice
+/// compressed at the box's faces, edges and corners (poly6: 2.7, 3.8, 4.1 %); the settled start
+/// (docs/method.md (M24)) moves it until it meets the density constraint, and no step after it
+/// adds energy. Without (M24) the first steps turned that compression into 0.4-1.7 J of motion
+/// in its 8 kg (docs/dfsph.md, "The settled start (session 21)").
+fn closed_box_stays_at_rest(kernel: &str) {
     for boundary in ["reconstructed", "particles"] {
         let toml = format!(
-            "[simulation]\nparticle_radius = 0.01\ngravity = [0.0, 0.0, 0.0]\nsolver = \"dfsph\"\ndensity_kernel = \"{kernel}\"\n\
+            "[simulation]\nparticle_radius = 0.01\ngravity = [0.0, 0.0, 0.0]\nsolver = \"dfsph\"\ndensity_kernel = \"{kernel}\"\nsettle_start = true\n\
              [[fluid_block]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.2, 0.2, 0.2]\n[[wall]]\nbox = {{ min = [0.0, 0.0, 0.0], max = [0.2, 0.2, 0.2] }}\nboundary = \"{boundary}\"\n"
         );
         let mut sim = simulation(&toml, std::path::Path::new("."));
-        let kinetic = common::kinetic_energy;
-        for _ in 0..20 {
+        let mut most: f64 = 0.0;
+        for _ in 0..320 {
             sim.step(1.0);
+            most = most.max(common::kinetic_energy(&sim));
         }
-        let start = kinetic(&sim);
-        let mut most = start;
-        for _ in 0..300 {
-            sim.step(1.0);
-            most = most.max(kinetic(&sim));
-        }
-        println!("{kernel}, {boundary}: kinetic energy after the start-up (20 steps) {start:.3e} J, largest over 300 steps {most:.3e} J, at the end {:.3e} J", kinetic(&sim));
-        assert!(
-            most <= start * 1.0001 + 1e-9,
-            "{kernel}, {boundary}: gained energy, {most} > {start} J"
-        );
+        let passes = sim.solver.solve_stats().unwrap().settling_passes;
+        println!("{kernel}, {boundary}: {passes} passes settled the start; largest kinetic energy over 320 steps {most:.3e} J");
+        // 1e-6 J in 8 kg: an rms speed of 0.5 mm/s
+        assert!(most < 1e-6, "{kernel}, {boundary}: {most} J");
     }
 }
 
 #[test]
-fn dfsph_closed_box_without_gravity_gains_no_energy() {
-    closed_box_gains_no_energy("poly6");
+fn dfsph_closed_box_without_gravity_stays_at_rest() {
+    closed_box_stays_at_rest("poly6");
 }
 
 #[test]
-#[ignore = "fails: with reconstructed walls the kinetic energy is 4.16 J after the start-up and reaches infinity within the 300 steps (poly6: 0.529 J, falling to 1.6e-3 J): the start lattice reads 3.9 / 6.2 / 7.5 % over rho0 at faces / edges / corners, no state meets the constraint; each step's density solve meets its 0.05 % while the faces' layer reads 2.4-4.3 % over at the next step through the first ten; see docs/dfsph.md"]
-fn dfsph_cubic_spline_closed_box_without_gravity_gains_no_energy() {
-    closed_box_gains_no_energy("cubic_spline");
+#[ignore = "fails: with reconstructed walls the settling stops at its most passes, 50, with the lattice still moving, and the box has 47 J after 20 steps and infinite energy within 320 (poly6 settles in 25 passes and stays below 1e-8 J): the cubic spline's lattice laid r from the exact wall reads 3.9 / 6.2 / 7.5 % over rho0 at faces / edges / corners, and the passes find no packing of the full box that meets the constraint; see docs/dfsph.md"]
+fn dfsph_cubic_spline_closed_box_without_gravity_stays_at_rest() {
+    closed_box_stays_at_rest("cubic_spline");
+}
+
+/// A tank at rest started against its walls (the 0.32 m tank) gets no start-up motion that
+/// grows as the step shrinks. The start lattice reads up to 4.1 % over rho0 at the walls
+/// (poly6; the exact wall), and a density solve that removed that within one step of dt gave
+/// the fluid velocities of order 2r x 4 % / dt; with the settled start (docs/method.md (M24))
+/// (`settle_start = true`) the largest kinetic energy over the first 0.25 s at a fixed step of
+/// 0.5 ms, a tenth of the rule's 5 ms, is within 1.5x of the rule's; without it (the default)
+/// it is over 10x (78 J against 0.65 J with poly6, in 20.5 kg of water).
+#[test]
+fn dfsph_tank_start_up_motion_does_not_grow_as_the_step_shrinks() {
+    for kernel in ["poly6", "cubic_spline"] {
+        let largest = |settle: bool, time_step: &str| {
+            let scene =
+                format!("density_kernel = \"{kernel}\"\nsettle_start = {settle}\n{time_step}");
+            let mut sim = simulation(
+                &common::dfsph_tank_scene(&scene, ""),
+                std::path::Path::new("."),
+            );
+            let mut most: f64 = 0.0;
+            while sim.solver.time < 0.25 {
+                sim.step(1.0);
+                most = most.max(common::kinetic_energy(&sim));
+            }
+            most
+        };
+        let (rule, small) = (largest(true, ""), largest(true, "time_step = 0.0005"));
+        let unsettled = largest(false, "time_step = 0.0005");
+        println!("{kernel}: largest kinetic energy over 0.25 s {rule:.3e} J at the rule's steps, {small:.3e} J at 0.5 ms ({unsettled:.3e} J without settle_start)");
+        assert!(small <= 1.5 * rule, "{kernel}: {small} J against {rule} J");
+        // what the settling takes away: the default start's kick at the small step
+        assert!(unsettled > 10.0 * rule, "{kernel}: {unsettled} J unsettled");
+    }
+}
+
+/// The settled start moves positions only: a block given a start velocity keeps it, and the
+/// passes are reported (the block rests on the floor of its box, whose exact wall finds its
+/// bottom layer compressed).
+#[test]
+fn dfsph_settled_start_keeps_the_start_velocities() {
+    let toml =
+        "[simulation]\nparticle_radius = 0.01\ngravity = [0.0, 0.0, 0.0]\nsolver = \"dfsph\"\nsettle_start = true\n\
+        [[fluid_block]]\nmin = [0.1, 0.1, 0.0]\nmax = [0.2, 0.2, 0.1]\nvelocity = [0.2, 0.0, 0.0]\n\
+        [[wall]]\nbox = { min = [0.0, 0.0, 0.0], max = [0.5, 0.3, 0.3] }\n";
+    let mut sim = simulation(toml, std::path::Path::new("."));
+    sim.step(1.0);
+    let passes = sim.solver.solve_stats().unwrap().settling_passes;
+    let vel = &sim.solver.particles.vel;
+    let mean_x = vel.iter().map(|v| v.x as f64).sum::<f64>() / vel.len() as f64;
+    println!("{passes} settling passes; mean x velocity after the first step {mean_x:.4} m/s");
+    assert!(passes >= 2, "{passes} passes");
+    assert!((mean_x - 0.2).abs() < 0.01, "{mean_x} m/s");
 }
 
 /// A piston (a solid plate moving at 0.2 m/s into a tank for 0.5 s) pushes the water: the run

@@ -105,6 +105,7 @@ fn physics(summary: &Value) -> Value {
         "wall_seconds",
         "particle_steps_per_second",
         "seconds_per_phase",
+        "start_settling_seconds",
     ] {
         s.as_object_mut().unwrap().remove(key);
     }

@@ -73,6 +73,7 @@ use crate::boundary::polygon_wall::CONTACT_LIMIT;
 use crate::sph::neighbours::permute;
 use crate::sph::ordered_sum::ordered_sum;
 use crate::sph::pairs::{auto_budget, PairGeometry, PairList, PairScratch, BLOCK};
+use crate::sph::params::Params;
 use crate::sph::particles::Particles;
 use crate::sph::time_step::{is_rounding_remainder, landing_step};
 use crate::sph::timings::DfsphStageTimes;
@@ -539,6 +540,21 @@ impl PressureSolver for Dfsph {
 
     fn solve_stats(&self) -> Option<SolveStats> {
         Some(self.stats)
+    }
+
+    fn settles_start(&self, params: &Params) -> bool {
+        params.dfsph.settle_start
+    }
+
+    fn end_settling(&mut self, passes: u32, seconds: f64) {
+        self.warm_density.fill(0.0);
+        self.warm_divergence.fill(0.0);
+        self.previous_dt = 0.0;
+        self.stats = SolveStats {
+            settling_passes: passes,
+            settling_seconds: seconds,
+            ..SolveStats::default()
+        };
     }
 
     fn carried_state(&self) -> Option<CarriedState> {

@@ -49,6 +49,12 @@ pub struct SolveStats {
     /// Close pairs separated ([`close_pairs`]), summed over the steps.
     #[serde(default)]
     pub close_pairs: u64,
+    /// Passes that settled the start lattice before the first step (docs/method.md (M24)),
+    /// and their wall-clock seconds (the phase timings are the steps' alone).
+    #[serde(default)]
+    pub settling_passes: u32,
+    #[serde(default)]
+    pub settling_seconds: f64,
 }
 
 /// What a solver carries from one step to the next besides the particles (DFSPH: its warm
@@ -166,6 +172,15 @@ pub trait PressureSolver: Send + Sync {
         s.integrate(dt);
         dt
     }
+
+    /// Whether a run starts by settling its start lattice (docs/method.md (M24)).
+    fn settles_start(&self, _params: &Params) -> bool {
+        false
+    }
+
+    /// Forgets what the settling passes left (warm starts, last step, statistics) and keeps
+    /// their count and seconds.
+    fn end_settling(&mut self, _passes: u32, _seconds: f64) {}
 
     /// Iterations and final errors of an iterative solver; `None` for an explicit one.
     fn solve_stats(&self) -> Option<SolveStats> {

@@ -50,6 +50,10 @@ pub struct Summary {
     pub mean_divergence_iterations: Option<f64>,
     /// DFSPH: close pairs separated per particle-step (docs/dfsph.md, "Close pairs").
     pub close_pairs_per_particle_step: Option<f64>,
+    /// DFSPH: passes that settled the start lattice before the first step, and their seconds
+    /// (docs/method.md (M24); 0 with `settle_start = false`).
+    pub start_settling_passes: Option<u32>,
+    pub start_settling_seconds: Option<f64>,
     pub speed_of_sound: f64,
     /// Particle radius r and rest density rho0, so that `polywall surface` can rebuild the
     /// run's surfaces without its scene.
@@ -136,6 +140,8 @@ impl Summary {
             mean_divergence_iterations: solve.map(|s| per_step(s.divergence_iterations)),
             close_pairs_per_particle_step: solve
                 .map(|s| s.close_pairs as f64 / particle_steps.max(1) as f64),
+            start_settling_passes: solve.map(|s| s.settling_passes),
+            start_settling_seconds: solve.map(|s| s.settling_seconds),
             speed_of_sound: solver.params.sound_speed as f64,
             particle_radius: sim.resolution.radius,
             rest_density: solver.params.rho0 as f64,

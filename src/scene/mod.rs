@@ -77,6 +77,9 @@ pub struct SimulationSpec {
     /// DFSPH: whether the constant-density solve starts from half the last step's pressure
     /// where the fluid compresses (SPlisHSPlasH's warm start) or from zero.
     pub density_warm_start: bool,
+    /// DFSPH: whether the start lattice is moved, before the first step, until it meets the
+    /// density constraint at rest (docs/method.md (M24)).
+    pub settle_start: bool,
     /// DFSPH: most iterations of either solve.
     pub max_iterations: u32,
     /// DFSPH: upper bound of the CFL step (s).
@@ -114,6 +117,7 @@ impl Default for SimulationSpec {
             max_divergence_error: 0.001,
             min_iterations: 2,
             density_warm_start: true,
+            settle_start: false,
             max_iterations: 100,
             max_time_step: 0.005,
             pair_cache_mb: Auto::Auto,

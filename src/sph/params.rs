@@ -92,6 +92,8 @@ pub struct DfsphParams {
     pub min_iterations: u32,
     /// Whether the constant-density solve is warm-started (docs/method.md (M23)).
     pub density_warm_start: bool,
+    /// Whether the start lattice is settled before the first step (docs/method.md (M24)).
+    pub settle_start: bool,
     /// Iterations after which either solve stops.
     pub max_iterations: u32,
     /// Upper bound of the CFL step (s).
@@ -110,6 +112,7 @@ impl Default for DfsphParams {
             max_divergence_error: 0.001,
             min_iterations: 2,
             density_warm_start: true,
+            settle_start: false,
             max_iterations: 100,
             max_time_step: 0.005,
             pair_cache_bytes: None,

@@ -225,6 +225,7 @@ fn make_params(scene: &Scene, res: &Resolution, sound_speed: f64, wall_gap: f64)
             max_divergence_error: sim.max_divergence_error as f32,
             min_iterations: sim.min_iterations,
             density_warm_start: sim.density_warm_start,
+            settle_start: sim.settle_start,
             max_iterations: sim.max_iterations,
             max_time_step: sim.max_time_step as f32,
             pair_cache_bytes: match sim.pair_cache_mb {
