@@ -120,6 +120,11 @@ enum Command {
         /// fraction ([simulation] peak_density_error; default 0.01 = 1 %).
         #[arg(long, requires = "time_to_solution")]
         peak_density_error: Option<f64>,
+        /// With --time-to-solution: moves every start position by a pseudo-random offset of
+        /// up to r / 1000 per coordinate from this seed, one draw of an ensemble of
+        /// trajectories (the largest density error follows the trajectory).
+        #[arg(long, requires = "time_to_solution")]
+        start_jitter_seed: Option<u64>,
     },
     /// Draw PNG pictures of a run's frames: DIR/render/<view>_NNNNN.png (default: the last frame).
     Render {
@@ -211,6 +216,7 @@ fn real_main() -> Result<ExitCode> {
             density_warm_start,
             max_density_error,
             peak_density_error,
+            start_jitter_seed,
         } => {
             init_threads(threads)?;
             if time_to_solution {
@@ -224,6 +230,7 @@ fn real_main() -> Result<ExitCode> {
                     max_density_error,
                     peak_density_error,
                     pair_cache_mb,
+                    start_jitter_seed,
                 };
                 let report = run_time_to_solution(&options)?;
                 return print_report(&report, json, TimeToSolutionReport::print);

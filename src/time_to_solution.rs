@@ -10,6 +10,9 @@
 use std::time::Instant;
 
 use anyhow::{ensure, Result};
+use glam::Vec3A;
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
 use crate::bench::{cpu_seconds, dam_break_scene, load_average};
@@ -41,13 +44,23 @@ pub struct TimeToSolutionOptions {
     pub peak_density_error: Option<f64>,
     /// DFSPH's `pair_cache_mb` (`None`: the scene default).
     pub pair_cache_mb: Option<f64>,
+    /// Moves every start position by a pseudo-random offset of up to [`START_JITTER`] r per
+    /// coordinate, from this seed (`None`: the lattice as laid): one draw of an ensemble of
+    /// trajectories.
+    pub start_jitter_seed: Option<u64>,
 }
+
+/// The start jitter's largest offset per coordinate, in r: far below anything the solver
+/// resolves, yet the largest density error of 1 s of the 27k dam break spans 0.98-2.72 % over
+/// seven such starts (docs/dfsph.md, "The settled start").
+const START_JITTER: f32 = 1e-3;
 
 #[derive(Clone, Debug, Serialize)]
 pub struct TimeToSolutionReport {
     pub solver: &'static str,
     pub density_kernel: DensityKernel,
     pub density_warm_start: bool,
+    pub start_jitter_seed: Option<u64>,
     /// The step rule's CFL number and DFSPH's stopping tolerances on the mean and the largest
     /// compression, as the run used them.
     pub cfl: f32,
@@ -116,6 +129,13 @@ pub fn run_time_to_solution(opts: &TimeToSolutionOptions) -> Result<TimeToSoluti
     }
     scene.validate().map_err(anyhow::Error::msg)?;
     let mut sim = Simulation::from_scene(&scene)?;
+    if let Some(seed) = opts.start_jitter_seed {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let reach = START_JITTER * sim.solver.params.radius;
+        for x in &mut sim.solver.particles.pos {
+            *x += Vec3A::from_array([(); 3].map(|_| rng.random_range(-reach..=reach)));
+        }
+    }
     let particle_radius = scene.simulation.particle_radius;
     let (cpu_start, start) = (cpu_seconds(), Instant::now());
     let (mut samples, mut sum_mean, mut max_error) = (0u64, 0.0, f64::MIN);
@@ -142,6 +162,7 @@ pub fn run_time_to_solution(opts: &TimeToSolutionOptions) -> Result<TimeToSoluti
         solver: sim.solver.pressure_solver_name(),
         density_kernel: opts.density_kernel,
         density_warm_start: scene.simulation.density_warm_start,
+        start_jitter_seed: opts.start_jitter_seed,
         cfl: sim.solver.params.cfl,
         density_tolerance: scene.simulation.max_density_error,
         peak_density_tolerance: scene.simulation.peak_density_error,

@@ -407,6 +407,22 @@ fn bench_time_to_solution_reports_steps_iterations_and_accuracy() {
     assert_eq!(wcsph["mean_density_iterations"], 0.0);
     assert!(wcsph["seconds_per_step_by_phase"].get("dfsph").is_none());
 
+    // a start jitter draws another trajectory, the same one for the same seed
+    let accuracy = |report: &serde_json::Value| {
+        (
+            f(&report["mean_compression"]),
+            f(&report["max_density_error"]),
+        )
+    };
+    let draw = |seed: &str| run("dfsph", &["--start-jitter-seed", seed]);
+    let (one, again, two) = (draw("1"), draw("1"), draw("2"));
+    assert_eq!(accuracy(&one), accuracy(&again));
+    assert_eq!(one["start_jitter_seed"], 1);
+    assert!(dfsph["start_jitter_seed"].is_null());
+    for other in [&two, &dfsph] {
+        assert_ne!(accuracy(&one), accuracy(other));
+    }
+
     let bad = polywall()
         .args(["bench", "--time-to-solution", "--duration", "0"])
         .output()
