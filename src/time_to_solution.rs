@@ -51,8 +51,7 @@ pub struct TimeToSolutionOptions {
 }
 
 /// The start jitter's largest offset per coordinate, in r: far below anything the solver
-/// resolves, yet the largest density error of 1 s of the 27k dam break spans 0.98-2.72 % over
-/// seven such starts (docs/dfsph.md, "The settled start").
+/// resolves, yet enough to draw another trajectory (docs/dfsph.md, "The settled start").
 const START_JITTER: f32 = 1e-3;
 
 #[derive(Clone, Debug, Serialize)]
