@@ -106,7 +106,8 @@ impl Solver {
     /// lattice's compression at the walls into velocity (of order the compression times
     /// 2r / dt: its energy would grow as 1 / dt^2). The passes leave the clock, the step
     /// count, the phase timings, the solver's warm starts and statistics as at the start and
-    /// the velocities as given; the solver's statistics keep the passes and their seconds.
+    /// the velocities as given; the solver's statistics keep the passes and their seconds, the
+    /// guard's counts any push the passes made.
     fn settle_start(&mut self) {
         let (timings, started) = (self.timings, Instant::now());
         let (gravity, fixed_dt) = (self.params.gravity, self.params.fixed_dt);

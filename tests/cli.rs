@@ -1,6 +1,8 @@
 //! The command line: a scene runs and writes its files; bad scenes and bad meshes are rejected
 //! with one message that names the problem and a non-zero exit status.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -484,20 +486,11 @@ fn a_run_is_the_same_at_one_and_two_threads() {
             assert!(a.unwrap() == b.unwrap(), "{solver}: {frame} differs");
         }
         let physics = |out: &Path| {
-            let mut s: serde_json::Value =
+            let s: serde_json::Value =
                 serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
                     .unwrap();
-            let s = s.as_object_mut().unwrap();
-            for timing in [
-                "wall_seconds",
-                "particle_steps_per_second",
-                "seconds_per_phase",
-                "start_settling_seconds",
-            ] {
-                s.remove(timing);
-            }
             assert_eq!(s["particles"], 10_000);
-            s.clone()
+            common::summary_physics(&s)
         };
         assert_eq!(physics(&one), physics(&two), "{solver}: summary");
     }

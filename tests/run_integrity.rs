@@ -8,6 +8,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output};
 use std::time::{Duration, Instant};
 
+mod common;
+
+use common::summary_physics as physics;
 use polywall::output::frames::read_frame;
 use serde_json::Value;
 
@@ -96,20 +99,6 @@ fn frame_files(out: &Path) -> Vec<String> {
         .collect();
     names.sort();
     names
-}
-
-/// The summary without what depends on the clock.
-fn physics(summary: &Value) -> Value {
-    let mut s = summary.clone();
-    for key in [
-        "wall_seconds",
-        "particle_steps_per_second",
-        "seconds_per_phase",
-        "start_settling_seconds",
-    ] {
-        s.as_object_mut().unwrap().remove(key);
-    }
-    s
 }
 
 /// Kills a run of `text` after its checkpoint at frame 5, resumes it, and compares every frame

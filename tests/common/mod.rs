@@ -276,3 +276,17 @@ pub fn fit_line(points: &[(f32, f32)]) -> (f32, f32, f32) {
     let r2: f32 = points.iter().map(|p| (p.1 - c0 - c1 * p.0).powi(2)).sum();
     (c0, c1, (r2 / n).sqrt())
 }
+
+/// A run's summary.json without what depends on the clock, for comparing two runs' physics.
+pub fn summary_physics(summary: &Value) -> Value {
+    let mut s = summary.clone();
+    for timing in [
+        "wall_seconds",
+        "particle_steps_per_second",
+        "seconds_per_phase",
+        "start_settling_seconds",
+    ] {
+        s.as_object_mut().unwrap().remove(timing);
+    }
+    s
+}
