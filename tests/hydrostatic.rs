@@ -551,7 +551,7 @@ both_solvers!(
     shipped_tank_comes_to_rest,
     #[ignore = "measured 0.0955 sqrt(g H) largest rms speed over 3.0-3.5 s (0.1045 with the blended wall): at the default artificial viscosity 0.02 the shipped tank still sloshes, 10x the bound"]
     shipped_hydrostatic_tank_comes_to_rest_at_default_settings,
-    #[ignore = "fails with DFSPH: largest rms speed 0.1115 sqrt(g H) over 3.0-3.5 s (bound 0.01; the same with the nearest-point contact weight, 0.1149 before the contact limit (M20), 0.0931 before the wall contact weight (M18), 0.0492 before the close pairs were separated); see docs/validation.md"]
+    #[ignore = "fails with DFSPH: largest rms speed 0.1082 sqrt(g H) over 3.0-3.5 s (bound 0.01; 0.1115 at an earlier revision, the same with the nearest-point contact weight, 0.1149 before the contact limit (M20), 0.0931 before the wall contact weight (M18), 0.0492 before the close pairs were separated); see docs/validation.md"]
     shipped_hydrostatic_tank_comes_to_rest_at_default_settings_dfsph,
 );
 

@@ -109,7 +109,7 @@ fn wcsph_viscosity_decays_a_taylor_green_cell_at_its_rate() {
 }
 
 #[test]
-#[ignore = "fails: mu = 10 Pa s adds nu = 0.00869 m^2/s over DFSPH's own 0.00147 (0.00858 over 0.00154 before the contact limit (M20), 0.0092 over 0.0022 before the wall contact weight (M18)); the total, 0.01016, is within 2 % of mu / rho0; see docs/dfsph.md"]
+#[ignore = "fails: mu = 10 Pa s adds nu = 0.00863 m^2/s over DFSPH's own 0.00141 (0.00869 over 0.00147 at an earlier revision, 0.00858 over 0.00154 before the contact limit (M20), 0.0092 over 0.0022 before the wall contact weight (M18)); the total, 0.01005, is within 1 % of mu / rho0; see docs/dfsph.md"]
 fn dfsph_viscosity_decays_a_taylor_green_cell_at_its_rate() {
     viscosity_is_mu_over_rho0("dfsph");
 }
