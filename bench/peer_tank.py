@@ -7,7 +7,7 @@ polywall run of bench/peer_tank_dfsph.toml (z up, tank [0, 1]^3, r = 0.02):
 Prints, for the last frame, the settled surface, rms and largest speed, the density error near
 the walls (within h of the floor or a side), in the bulk and in the surface band, the lowest
 interior layer's pressure against rho0 g depth, the bulk fit of p(z), the smallest gaps to the
-walls and the bulk's packing; then the mean and range of the main figures over the frames of
+walls, the nearest pair of all particles (issue 13: none closer than r) and the bulk's packing; then the mean and range of the main figures over the frames of
 the last 0.5 s (the peer's hydro_window: 11 snapshots over 2.5-3 s), since one frame's
 pressure and speed are those of one step."""
 import glob
@@ -61,6 +61,7 @@ def metrics(f, with_packing):
     slope, intercept = np.polyfit(x[bulk, 2], p[bulk], 1)
     m["dpdz"], m["floor"] = slope, intercept / (RHO0 * G * surface)
     m["gap_floor"], m["gap_side"] = x[:, 2].min(), horiz.min()
+    m["nearest_pair"] = nearest_pair(x) / R
     if with_packing:
         m["nearest"], m["within"] = packing(x, bulk)
     return m
@@ -83,16 +84,30 @@ def main(out_dir):
     print(f"bulk fit: dp/dz {m['dpdz']:.0f} Pa/m (-rho0 g = {-RHO0 * G:.0f}), "
           f"at the floor {m['floor']:.3f} rho0 g H")
     print(f"smallest gap: floor {m['gap_floor']:.4f} m, sides {m['gap_side']:.4f} m")
+    print(f"nearest pair of all particles: {m['nearest_pair']:.3f} r")
     print(f"bulk packing: mean nearest neighbour {m['nearest']:.3f} x 2r, "
           f"{m['within']:.1f} neighbours within h (itself excluded)")
     print(f"over the last 0.5 s ({len(window)} frames), mean (least-largest):")
     for key, label, fmt in [("rms", "rms speed, m/s", ".4f"), ("near_mean", "near-wall mean, %", "+.3f"),
                             ("near_max", "near-wall max |e|, %", ".2f"),
                             ("bulk_max", "bulk max |e|, %", ".3f"),
+                            ("nearest_pair", "nearest pair, r", ".3f"),
                             ("lowest", "lowest layer / rho0 g depth", ".3f"),
                             ("dpdz", "bulk dp/dz, Pa/m", ".0f"), ("floor", "bulk fit at the floor", ".3f")]:
         vals = np.array([w[key] for w in window])
         print(f"  {label}: {vals.mean():{fmt}} ({vals.min():{fmt}} - {vals.max():{fmt}})")
+
+
+def nearest_pair(x):
+    """The smallest distance between two particles, the free surface included (in blocks of
+    rows, so that the distance matrix stays small)."""
+    best = np.inf
+    for start in range(0, len(x), 500):
+        d = np.linalg.norm(x[start:start + 500, None, :] - x[None, :, :], axis=2)
+        rows = np.arange(len(d))
+        d[rows, start + rows] = np.inf
+        best = min(best, d.min())
+    return best
 
 
 def packing(x, sel):
